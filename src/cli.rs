@@ -1,0 +1,189 @@
+//! The command line. The application binary (`plugins/app`) links every plugin and calls
+//! [`main`]; tests call [`run`] in-process.
+
+use std::path::PathBuf;
+
+use anyhow::{Context, bail};
+use clap::{Parser, Subcommand};
+
+use crate::registry::{self, Kind};
+use crate::run::{RunOptions, run_scene};
+use crate::scene::Scene;
+
+/// proppant: proppant transport and bridging in hydraulic fractures.
+#[derive(Debug, Parser)]
+#[command(name = "proppant", version, about, long_about = None)]
+pub struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+    /// Without a command: run the paper comparison at the paper's 301 x 101 mesh.
+    #[arg(long)]
+    full: bool,
+    /// Without a command: output folder of the paper comparison.
+    #[arg(long, default_value = "out/paper")]
+    out: PathBuf,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// List registered closures and solvers with their parameters and defaults.
+    List {
+        /// Only this kind (width, bridging, settling, rheology, packing, leakoff, linear_solver, preconditioner).
+        kind: Option<String>,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Validate a scene and print it fully resolved (every default filled in).
+    Check {
+        /// Scene file (TOML, SI units).
+        scene: PathBuf,
+        /// Override a value by its dotted TOML path, e.g. --set bridging.factor=2.6.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        sets: Vec<String>,
+    },
+    /// Run a scene.
+    Run {
+        /// Scene file (TOML, SI units).
+        scene: PathBuf,
+        /// Override a value by its dotted TOML path.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        sets: Vec<String>,
+        /// Output folder.
+        #[arg(long, default_value = "out/run")]
+        out: PathBuf,
+        /// No progress bar.
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// Run the paper's eight scenes and print Table 1 beside the paper's values.
+    Paper {
+        /// The paper's 301 x 101 mesh (default: 150 x 50).
+        #[arg(long)]
+        full: bool,
+        /// Cells along x (overrides --full).
+        #[arg(long)]
+        nx: Option<usize>,
+        /// Cells along y.
+        #[arg(long)]
+        ny: Option<usize>,
+        /// Override a value in every scene.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        sets: Vec<String>,
+        /// Output folder.
+        #[arg(long, default_value = "out/paper")]
+        out: PathBuf,
+        /// No progress bar.
+        #[arg(long)]
+        quiet: bool,
+    },
+}
+
+/// The default mesh of the no-argument run: chosen so the newcomer's first command takes a few
+/// minutes on a 2-core machine (see README for the measurement).
+pub const DEFAULT_PAPER_GRID: (usize, usize) = (150, 50);
+
+fn list(kind: Option<&str>, json: bool) -> anyhow::Result<String> {
+    let kinds: Vec<Kind> = match kind {
+        None => Kind::ALL.to_vec(),
+        Some(k) => vec![Kind::from_name(k).with_context(|| {
+            format!("unknown kind `{k}`; valid kinds: {}", Kind::ALL.iter().map(|k| k.name()).collect::<Vec<_>>().join(", "))
+        })?],
+    };
+    if json {
+        let mut v = Vec::new();
+        for e in registry::entries().into_iter().filter(|e| kinds.contains(&e.kind)) {
+            let default = (e.default)();
+            v.push(serde_json::json!({
+                "kind": e.kind.name(),
+                "name": e.name,
+                "summary": e.summary,
+                "crate": e.crate_name,
+                "scene_key": e.kind.scene_key(),
+                "parameters": e.params.iter().map(|p| serde_json::json!({
+                    "name": p.name, "doc": p.doc,
+                    "default": default.get(p.name).map(|v| serde_json::to_value(v).unwrap_or_default()),
+                })).collect::<Vec<_>>(),
+            }));
+        }
+        return Ok(serde_json::to_string_pretty(&v)?);
+    }
+    let mut s = String::new();
+    for k in kinds {
+        s.push_str(&format!("{} ([{}] type = ...)\n", k.name(), k.scene_key()));
+        for e in registry::of_kind(k) {
+            s.push_str(&format!("  {:<16} {}  [{}]\n", e.name, e.summary, e.crate_name));
+            let default = (e.default)();
+            for p in e.params {
+                let d = default.get(p.name).map(|v| v.to_string()).unwrap_or_else(|| "-".into());
+                s.push_str(&format!("      {:<24} = {:<10} {}\n", p.name, d, p.doc));
+            }
+        }
+    }
+    Ok(s)
+}
+
+/// Runs the command line with `args` (the first is the program name); returns what to print.
+pub fn run<I, T>(args: I) -> anyhow::Result<String>
+where
+    I: IntoIterator<Item = T>,
+    T: Into<std::ffi::OsString> + Clone,
+{
+    let cli = Cli::try_parse_from(args).map_err(|e| anyhow::anyhow!("{e}"))?;
+    match cli.command {
+        Some(Command::List { kind, json }) => list(kind.as_deref(), json),
+        Some(Command::Check { scene, sets }) => {
+            let sc = Scene::load(&scene, &sets)?;
+            Ok(format!("# {}: valid\n{}", scene.display(), sc.resolved_toml()?))
+        }
+        Some(Command::Run { scene, sets, out, quiet }) => {
+            let sc = Scene::load(&scene, &sets)?;
+            let label = if sc.name.is_empty() { scene.display().to_string() } else { sc.name.clone() };
+            let s = run_scene(&sc, &RunOptions { out: Some(out.clone()), progress: !quiet, label })?;
+            Ok(format!(
+                "{}: dp = {:.6} ({:.6e} Pa), {} steps, {:.2} s wall (solve {:.2} s), mass error {:.2e}, max C {:.4}\nwrote {}\n",
+                sc.name,
+                s.pressure_drop.dimensionless,
+                s.pressure_drop.pa,
+                s.steps,
+                s.wall_time_s,
+                s.time_per_phase_s.solve + s.time_per_phase_s.solver_setup,
+                s.mass_balance.relative_error,
+                s.concentration.max,
+                out.display()
+            ))
+        }
+        Some(Command::Paper { full, nx, ny, sets, out, quiet }) => paper(full, nx, ny, &sets, &out, !quiet),
+        None => paper(cli.full, None, None, &[], &cli.out, true),
+    }
+}
+
+fn paper(full: bool, nx: Option<usize>, ny: Option<usize>, sets: &[String], out: &std::path::Path, progress: bool) -> anyhow::Result<String> {
+    let (dx, dy) = if full { (301, 101) } else { DEFAULT_PAPER_GRID };
+    let (nx, ny) = (nx.unwrap_or(dx), ny.unwrap_or(dy));
+    if nx < 2 || ny < 2 {
+        bail!("--nx and --ny must be >= 2");
+    }
+    let (_, table) = crate::paper::compare(nx, ny, sets, out, progress)?;
+    Ok(format!("{table}\nwrote {}/ (summary.json, concentration.png, fields.vti per scene; table1.md)\n", out.display()))
+}
+
+/// Entry point of the binary: prints the result or the error, and sets the exit code.
+pub fn main() -> std::process::ExitCode {
+    match run(std::env::args_os()) {
+        Ok(s) => {
+            print!("{s}");
+            std::process::ExitCode::SUCCESS
+        }
+        Err(e) => {
+            let msg = format!("{e:#}");
+            // clap's help and version requests are not errors.
+            if msg.starts_with("Usage") || msg.contains("\nUsage:") && !msg.starts_with("error") {
+                print!("{msg}");
+                return std::process::ExitCode::SUCCESS;
+            }
+            eprintln!("error: {msg}");
+            std::process::ExitCode::from(2)
+        }
+    }
+}

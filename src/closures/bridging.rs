@@ -1,0 +1,56 @@
+//! Bridging criteria: which faces arrest particles (paper Section 2 and SPEC section 2).
+
+use crate::ParamError;
+
+mod concentration;
+mod kinematic;
+mod none;
+mod velocity_window;
+
+pub use concentration::Concentration;
+pub use kinematic::Kinematic;
+pub use none::NoBridging;
+pub use velocity_window::VelocityWindow;
+
+/// Dimensional state of the faces a criterion is evaluated on.
+#[derive(Debug, Clone, Copy)]
+pub struct FaceState<'a> {
+    /// Local aperture w* at each face [m].
+    pub width: &'a [f64],
+    /// Particle volume fraction upstream of each face [-].
+    pub concentration: &'a [f64],
+    /// Fluid speed normal to each face, |v| [m/s].
+    pub speed: &'a [f64],
+    /// Particle diameter d [m].
+    pub diameter: f64,
+}
+
+/// What a criterion reads, so the integrator evaluates it only as often as needed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Dependence {
+    /// B = 1 everywhere: nothing is evaluated.
+    Never,
+    /// Depends on the aperture only: evaluated once per run (per width update).
+    Width,
+    /// Reads the concentration and/or the speed: evaluated every step.
+    Flow,
+}
+
+/// Bridging criterion: which faces arrest particles.
+#[typetag::serde(tag = "type")]
+pub trait BridgingCriterion: Send + Sync + std::fmt::Debug {
+    /// Writes the particle mobility B (1 moves, 0 arrested) of every face. Must not allocate.
+    fn mobility(&self, faces: &FaceState<'_>, out: &mut [f64]);
+    /// What the criterion reads.
+    fn dependence(&self) -> Dependence {
+        Dependence::Flow
+    }
+    /// Checks parameters and precomputes what depends only on them (called once per run).
+    fn prepare(&mut self) -> Result<(), ParamError> {
+        Ok(())
+    }
+}
+
+pub(crate) fn default_factor() -> f64 {
+    2.5
+}

@@ -1,0 +1,26 @@
+//! Leak-off laws: the fluid velocity v_l through each wall (SPEC section 1: the source 2 v_l of the
+//! pressure equation).
+
+use crate::ParamError;
+
+mod carter;
+mod none;
+
+pub use carter::Carter;
+pub use none::NoLeakOff;
+
+/// Leak-off law.
+#[typetag::serde(tag = "type")]
+pub trait LeakOff: Send + Sync + std::fmt::Debug {
+    /// Writes the leak-off velocity v_l [m/s] through one wall at time `t` [s] of cells first
+    /// exposed to fluid at `exposure[k]` [s].
+    fn velocity(&self, t: f64, exposure: &[f64], out: &mut [f64]);
+    /// True if there is no leak-off: nothing is assembled for it.
+    fn is_none(&self) -> bool {
+        false
+    }
+    /// Checks parameters.
+    fn prepare(&mut self) -> Result<(), ParamError> {
+        Ok(())
+    }
+}

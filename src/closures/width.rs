@@ -1,0 +1,52 @@
+//! Aperture fields w(x, y, t), nondimensional (scaled by the width scale w0).
+
+use std::path::Path;
+
+use crate::ParamError;
+
+mod elliptic;
+mod linear;
+mod table;
+mod uniform;
+
+pub use elliptic::Elliptic;
+pub use linear::Linear;
+pub use table::Table;
+pub use uniform::Uniform;
+
+/// Geometry scales a width field may need.
+#[derive(Debug, Clone, Copy)]
+pub struct WidthContext {
+    /// Channel length L [m].
+    pub length: f64,
+    /// Channel height H [m].
+    pub height: f64,
+    /// Width scale w0 [m].
+    pub width_scale: f64,
+}
+
+impl WidthContext {
+    /// Nondimensional height h = H / L.
+    pub fn h(&self) -> f64 {
+        self.height / self.length
+    }
+}
+
+/// Aperture field: nondimensional w = w* / w0 at nondimensional points (x = X/L, y = Y/L).
+#[typetag::serde(tag = "type")]
+pub trait WidthField: Send + Sync + std::fmt::Debug {
+    /// Writes w(x[k], y[k], t) into `out[k]` (t nondimensional, scaled by L/U). Must be > 0.
+    fn evaluate(&self, ctx: &WidthContext, x: &[f64], y: &[f64], t: f64, out: &mut [f64]);
+    /// True if w does not depend on t (then dw/dt is not assembled).
+    fn is_static(&self) -> bool {
+        true
+    }
+    /// Checks parameters and loads external data (paths relative to `base_dir`).
+    fn prepare(&mut self, _base_dir: &Path) -> Result<(), ParamError> {
+        Ok(())
+    }
+}
+
+pub(crate) fn default_outlet_ratio() -> f64 {
+    0.3
+}

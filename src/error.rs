@@ -1,0 +1,100 @@
+//! Error types of the library. Every error names the scene key, the value and what was expected.
+
+use thiserror::Error;
+
+/// A bad closure parameter: `key` is the field name inside the closure's table.
+#[derive(Debug, Clone, Error, PartialEq)]
+#[error("{key}: {msg}")]
+pub struct ParamError {
+    /// Field name relative to the closure's table (e.g. `factor`).
+    pub key: String,
+    /// What was wrong and what was expected.
+    pub msg: String,
+}
+
+impl ParamError {
+    /// An error for field `key`.
+    pub fn new(key: impl Into<String>, msg: impl Into<String>) -> Self {
+        Self { key: key.into(), msg: msg.into() }
+    }
+
+    /// Prefixes the key with the table it lives in (`factor` -> `bridging.factor`).
+    pub fn within(self, prefix: &str) -> Self {
+        let key = if self.key.is_empty() { prefix.to_string() } else { format!("{prefix}.{}", self.key) };
+        Self { key, msg: self.msg }
+    }
+}
+
+/// Checks that `value` is finite and strictly positive.
+pub fn positive(key: &str, value: f64) -> Result<(), ParamError> {
+    if value.is_finite() && value > 0.0 {
+        Ok(())
+    } else {
+        Err(ParamError::new(key, format!("expected a finite number > 0, got {value}")))
+    }
+}
+
+/// Checks that `value` is finite and >= 0.
+pub fn non_negative(key: &str, value: f64) -> Result<(), ParamError> {
+    if value.is_finite() && value >= 0.0 {
+        Ok(())
+    } else {
+        Err(ParamError::new(key, format!("expected a finite number >= 0, got {value}")))
+    }
+}
+
+/// Checks that `value` is finite and inside `[lo, hi]`.
+pub fn in_range(key: &str, value: f64, lo: f64, hi: f64) -> Result<(), ParamError> {
+    if value.is_finite() && value >= lo && value <= hi {
+        Ok(())
+    } else {
+        Err(ParamError::new(key, format!("expected a finite number in [{lo}, {hi}], got {value}")))
+    }
+}
+
+/// Errors of the library.
+#[derive(Debug, Error)]
+pub enum Error {
+    /// The scene is invalid; nothing was run.
+    #[error("invalid scene: {0}")]
+    Scene(String),
+    /// A parameter of a closure or section is out of range.
+    #[error("invalid scene: {0}")]
+    Param(#[from] ParamError),
+    /// The linear solver failed (did not converge, or the matrix is not SPD).
+    #[error("linear solver `{solver}` failed: {msg}")]
+    Solver {
+        /// Solver name.
+        solver: String,
+        /// What happened.
+        msg: String,
+    },
+    /// The run produced non-finite numbers or broke an invariant.
+    #[error("run stopped at t = {time:.6e} (step {step}): {msg}")]
+    Run {
+        /// Nondimensional time.
+        time: f64,
+        /// Step number.
+        step: usize,
+        /// What happened.
+        msg: String,
+    },
+    /// Reading or writing a file failed.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: String,
+        /// The cause.
+        source: std::io::Error,
+    },
+}
+
+impl Error {
+    /// An I/O error on `path`.
+    pub fn io(path: impl AsRef<std::path::Path>, source: std::io::Error) -> Self {
+        Self::Io { path: path.as_ref().display().to_string(), source }
+    }
+}
+
+/// Result with the library's error.
+pub type Result<T, E = Error> = std::result::Result<T, E>;

@@ -1,0 +1,616 @@
+//! The shared IMPES integrator (SPEC sections 1 and 4), ignorant of which closures it runs.
+//!
+//! Each step: cell mobility from the packing/rheology closures, assembly of the pressure system on
+//! a pattern fixed for the run, a solve through the [`LinearSolver`] trait, face fluxes, bridging
+//! mobility per face, then SSP-RK2 TVD transport of w C with the packing limiter and the CFL step
+//! of [`transport`]. Terms a scene does not turn on (settling, buoyancy with equal densities,
+//! dw/dt of static walls, leak-off, bridging `none`) are not evaluated at all.
+
+use std::time::Instant;
+
+use serde::Serialize;
+
+use crate::closures::bridging::{Dependence, FaceState};
+use crate::closures::packing::PackingContext;
+use crate::closures::settling::SettlingContext;
+use crate::closures::width::WidthContext;
+use crate::error::{Error, Result};
+use crate::grid::Grid;
+use crate::linsolve::{CsrMatrix, LinearSolver, SolveStats};
+use crate::scene::Scene;
+
+mod pressure;
+pub(crate) mod transport;
+
+use pressure::PressureInputs;
+use transport::{Settling, StageInputs, Transport};
+
+/// Scales and dimensionless groups of a scene (SPEC section 1).
+#[derive(Debug, Clone, Serialize)]
+pub struct Scales {
+    /// L [m].
+    pub length: f64,
+    /// H [m].
+    pub height: f64,
+    /// w0 [m].
+    pub width_scale: f64,
+    /// U [m/s].
+    pub velocity: f64,
+    /// L / U [s].
+    pub time: f64,
+    /// mu U L / w0^2 [Pa].
+    pub pressure: f64,
+    /// Bu = rho g w0^2 / (mu U).
+    pub buoyancy_number: f64,
+    /// zeta_p = rho_p / rho.
+    pub density_ratio: f64,
+    /// v_St / U, positive downward.
+    pub settling_velocity: f64,
+    /// Inlet velocity over U.
+    pub inlet_velocity: f64,
+    /// Inlet velocity [m/s].
+    pub inlet_velocity_si: f64,
+}
+
+/// Particle mass balance (nondimensional volumes of particles per unit of L^2 w0).
+#[derive(Debug, Clone, Copy, Default, Serialize)]
+pub struct MassBalance {
+    /// Particles that entered through the inlet.
+    pub injected: f64,
+    /// Particles that left through the outlet.
+    pub outflow: f64,
+    /// Integral of w C now.
+    pub stored: f64,
+    /// Integral of w C at the start.
+    pub initial: f64,
+}
+
+impl MassBalance {
+    /// (stored - initial - (injected - outflow)) / max(injected, initial), 0 when nothing entered.
+    pub fn relative_error(&self) -> f64 {
+        let r = self.stored - self.initial - (self.injected - self.outflow);
+        let s = self.injected.max(self.initial);
+        if s > 0.0 { r / s } else { r }
+    }
+}
+
+/// Wall time per phase [s].
+#[derive(Debug, Clone, Copy, Default, Serialize)]
+pub struct PhaseTimes {
+    /// Closures (mobility, density) and matrix assembly.
+    pub assembly: f64,
+    /// Linear solver setup (factorisation, preconditioner).
+    pub solver_setup: f64,
+    /// Linear solves.
+    pub solve: f64,
+    /// Face fluxes, bridging, transport, packing limiter.
+    pub transport: f64,
+}
+
+/// What happened in one step, for observers.
+#[derive(Debug, Clone, Copy)]
+pub struct StepInfo {
+    /// Step number (1-based).
+    pub step: usize,
+    /// Nondimensional time after the step.
+    pub time: f64,
+    /// The step.
+    pub dt: f64,
+    /// Centre-line pressure drop (nondimensional) of this step's pressure.
+    pub pressure_drop: f64,
+    /// The linear solve.
+    pub solve: SolveStats,
+}
+
+/// Observers are told about every step; all methods have no-op defaults.
+pub trait Observer {
+    /// After each step.
+    fn on_step(&mut self, _sim: &Simulation<'_>, _info: &StepInfo) -> Result<()> {
+        Ok(())
+    }
+}
+
+/// A no-op observer.
+pub struct Quiet;
+impl Observer for Quiet {}
+
+/// The state and workspace of one run.
+pub struct Simulation<'s> {
+    /// The scene.
+    pub scene: &'s Scene,
+    /// The mesh.
+    pub grid: Grid,
+    /// Scales.
+    pub scales: Scales,
+    /// Nondimensional time.
+    pub time: f64,
+    /// Steps taken.
+    pub step: usize,
+    /// Cell concentration C.
+    pub c: Vec<f64>,
+    /// Cell particle volume w C.
+    pub m: Vec<f64>,
+    /// Cell pressure (nondimensional).
+    pub p: Vec<f64>,
+    /// Cell aperture (nondimensional).
+    pub w: Vec<f64>,
+    /// x- and y-face apertures.
+    pub wx: Vec<f64>,
+    /// y-face apertures.
+    pub wy: Vec<f64>,
+    /// x-face fluxes (total per face, nondimensional).
+    pub qx: Vec<f64>,
+    /// y-face fluxes.
+    pub qy: Vec<f64>,
+    /// x-face particle mobility B.
+    pub bx: Vec<f64>,
+    /// y-face particle mobility B.
+    pub by: Vec<f64>,
+    /// Outlet boundary pressure per row.
+    pub p_out: Vec<f64>,
+    /// Inlet boundary pressure per row.
+    pub p_in: Vec<f64>,
+    /// Mass balance.
+    pub mass: MassBalance,
+    /// Time per phase.
+    pub times: PhaseTimes,
+    /// Total linear solver iterations.
+    pub solver_iterations: usize,
+    /// Largest relative residual of any solve.
+    pub max_residual: f64,
+    /// Flux scalings by the packing limiter over the run.
+    pub limited_fluxes: usize,
+    cap: Vec<f64>,
+    mob: Vec<f64>,
+    rho: Vec<f64>,
+    inlet: Vec<f64>,
+    source: Vec<f64>,
+    settle_coef: Vec<f64>,
+    cstar: f64,
+    matrix: CsrMatrix,
+    rhs: Vec<f64>,
+    solver: Box<dyn LinearSolver>,
+    transport: Transport,
+    m1: Vec<f64>,
+    c1: Vec<f64>,
+    m2: Vec<f64>,
+    face_w: Vec<f64>,
+    face_c: Vec<f64>,
+    face_v: Vec<f64>,
+    face_b: Vec<f64>,
+    gravity_on: bool,
+    bridging_dep: Dependence,
+    dt_last: f64,
+    exposure: Vec<f64>,
+    leak: Vec<f64>,
+}
+
+fn run_err(sim_t: f64, step: usize, msg: impl Into<String>) -> Error {
+    Error::Run { time: sim_t, step, msg: msg.into() }
+}
+
+/// argmax of C f(C) on [0, C_max] by sampling then golden section; errors if not unimodal.
+fn settling_peak(law: &dyn crate::closures::settling::SettlingLaw, cmax: f64) -> Result<f64> {
+    let n = 2001;
+    let cs: Vec<f64> = (0..n).map(|i| cmax * i as f64 / (n - 1) as f64).collect();
+    let mut f = vec![0.0; n];
+    law.hindrance(&cs, cmax, &mut f);
+    let g: Vec<f64> = cs.iter().zip(&f).map(|(c, f)| c * f).collect();
+    let imax = (0..n).max_by(|&a, &b| g[a].total_cmp(&g[b])).unwrap_or(0);
+    let tol = 1e-12 * g[imax].max(1e-300);
+    let unimodal = (1..=imax).all(|i| g[i] >= g[i - 1] - tol) && (imax + 1..n).all(|i| g[i] <= g[i - 1] + tol);
+    if !unimodal {
+        return Err(Error::Scene("settling: the hindered flux C f(C) must rise then fall on [0, C_max] (the Godunov flux assumes it)".into()));
+    }
+    let (mut a, mut b) = (cs[imax.saturating_sub(1)], cs[(imax + 1).min(n - 1)]);
+    let gr = 0.5 * (5f64.sqrt() - 1.0);
+    let eval = |c: f64| {
+        let mut o = [0.0];
+        law.hindrance(&[c], cmax, &mut o);
+        c * o[0]
+    };
+    for _ in 0..60 {
+        let (x1, x2) = (b - gr * (b - a), a + gr * (b - a));
+        if eval(x1) < eval(x2) { a = x1 } else { b = x2 }
+    }
+    Ok(0.5 * (a + b))
+}
+
+impl<'s> Simulation<'s> {
+    /// Sets up a run of `scene`: mesh, static fields, the solver (symbolic analysis once).
+    pub fn new(scene: &'s Scene) -> Result<Self> {
+        let sc = scene;
+        let grid = Grid::new(sc.grid.nx, sc.grid.ny, sc.channel.height / sc.channel.length);
+        let wctx = WidthContext { length: sc.channel.length, height: sc.channel.height, width_scale: sc.channel.width_scale };
+        let eval_w = |(x, y): (Vec<f64>, Vec<f64>)| {
+            let mut w = vec![0.0; x.len()];
+            sc.channel.width.evaluate(&wctx, &x, &y, 0.0, &mut w);
+            w
+        };
+        let w = eval_w(grid.cell_centres());
+        let wx = eval_w(grid.xface_centres());
+        let wy = eval_w(grid.yface_centres());
+        if let Some(bad) = w.iter().chain(&wx).chain(&wy).find(|v| !(v.is_finite() && **v > 0.0)) {
+            return Err(Error::Scene(format!("channel.width: the aperture must be finite and > 0 everywhere, got {bad}")));
+        }
+        let (mu, rho) = (sc.fluid.viscosity, sc.fluid.density);
+        let (l, h_si, w0) = (sc.channel.length, sc.channel.height, sc.channel.width_scale);
+        let inlet_sum: f64 = (0..grid.ny).map(|j| wx[grid.xface(0, j)] * grid.dy).sum();
+        let u_in_si = match (sc.injection.velocity, sc.injection.flux) {
+            (Some(v), _) => v,
+            (None, Some(q)) => q / (w0 * l * inlet_sum),
+            (None, None) => return Err(Error::Scene("injection: missing `velocity` or `flux`".into())),
+        };
+        let u = sc.numerics.velocity_scale.unwrap_or(match (sc.injection.velocity, sc.injection.flux) {
+            (Some(v), _) => v,
+            (None, Some(q)) => q / (h_si * w0),
+            _ => u_in_si,
+        });
+        let g = sc.numerics.gravity;
+        let zeta = sc.particles.density / rho;
+        let sctx = SettlingContext {
+            diameter: sc.particles.diameter,
+            particle_density: sc.particles.density,
+            fluid_density: rho,
+            fluid_viscosity: mu,
+            gravity: g,
+        };
+        let vst = if sc.settling.is_none() { 0.0 } else { sc.settling.terminal_velocity(&sctx) / u };
+        let scales = Scales {
+            length: l,
+            height: h_si,
+            width_scale: w0,
+            velocity: u,
+            time: l / u,
+            pressure: mu * u * l / (w0 * w0),
+            buoyancy_number: rho * g * w0 * w0 / (mu * u),
+            density_ratio: zeta,
+            settling_velocity: vst,
+            inlet_velocity: u_in_si / u,
+            inlet_velocity_si: u_in_si,
+        };
+        let n = grid.cells();
+        let inlet: Vec<f64> = (0..grid.ny).map(|j| scales.inlet_velocity * wx[grid.xface(0, j)] * grid.dy).collect();
+        let cmax = sc.particles.max_concentration;
+        let cap: Vec<f64> = w.iter().map(|w| w * cmax).collect();
+        let settle_coef = if vst != 0.0 { wy.iter().map(|w| vst * w * grid.dx).collect() } else { Vec::new() };
+        let cstar = if vst != 0.0 { settling_peak(sc.settling.as_ref(), cmax)? } else { 0.0 };
+        let matrix = CsrMatrix::from_rows(&grid.five_point_rows());
+        let solver = sc
+            .linear_solver
+            .build(&matrix)
+            .map_err(|msg| Error::Solver { solver: sc.linear_solver.label(), msg })?;
+        let gravity_on = zeta != 1.0 && g > 0.0;
+        let bridging_dep = sc.bridging.dependence();
+        let nf = grid.xfaces() + grid.yfaces();
+        let flow_faces = if bridging_dep == Dependence::Flow { nf } else { 0 };
+        let mut sim = Simulation {
+            scene: sc,
+            transport: Transport::new(&grid),
+            time: 0.0,
+            step: 0,
+            c: vec![0.0; n],
+            m: vec![0.0; n],
+            p: vec![0.0; n],
+            qx: vec![0.0; grid.xfaces()],
+            qy: vec![0.0; grid.yfaces()],
+            bx: vec![1.0; grid.xfaces()],
+            by: vec![1.0; grid.yfaces()],
+            p_out: vec![0.0; grid.ny],
+            p_in: vec![0.0; grid.ny],
+            mass: MassBalance::default(),
+            times: PhaseTimes::default(),
+            solver_iterations: 0,
+            max_residual: 0.0,
+            limited_fluxes: 0,
+            cap,
+            mob: vec![0.0; n],
+            rho: if gravity_on { vec![1.0; n] } else { Vec::new() },
+            inlet,
+            source: if sc.channel.width.is_static() && sc.leakoff.is_none() { Vec::new() } else { vec![0.0; n] },
+            settle_coef,
+            cstar,
+            rhs: vec![0.0; n],
+            matrix,
+            solver,
+            m1: vec![0.0; n],
+            c1: vec![0.0; n],
+            m2: vec![0.0; n],
+            face_w: if bridging_dep >= Dependence::Width { wx.iter().chain(&wy).map(|w| w * w0).collect() } else { Vec::new() },
+            face_c: vec![0.0; flow_faces],
+            face_v: vec![0.0; flow_faces],
+            face_b: vec![1.0; if bridging_dep >= Dependence::Width { nf } else { 0 }],
+            gravity_on,
+            bridging_dep,
+            dt_last: 1e-4 * sc.end_time() / (l / u),
+            exposure: if sc.leakoff.is_none() { Vec::new() } else { vec![0.0; n] },
+            leak: if sc.leakoff.is_none() { Vec::new() } else { vec![0.0; n] },
+            grid,
+            scales,
+            w,
+            wx,
+            wy,
+        };
+        if bridging_dep == Dependence::Width {
+            sim.update_bridging();
+        }
+        Ok(sim)
+    }
+
+    /// Sets an initial concentration field (C per cell), e.g. for tests.
+    pub fn set_concentration(&mut self, c: &[f64]) -> Result<()> {
+        let cmax = self.scene.particles.max_concentration;
+        if c.len() != self.c.len() || c.iter().any(|v| !(v.is_finite() && *v >= 0.0 && *v <= cmax)) {
+            return Err(Error::Scene(format!("initial concentration: expected {} values in [0, C_max]", self.c.len())));
+        }
+        self.c.copy_from_slice(c);
+        for k in 0..c.len() {
+            self.m[k] = self.w[k] * c[k];
+        }
+        self.mass.initial = self.stored();
+        self.mass.stored = self.mass.initial;
+        Ok(())
+    }
+
+    /// Overrides the inlet velocity (nondimensional), e.g. 0 for a fluid at rest.
+    pub fn set_inlet_velocity(&mut self, u_in: f64) {
+        for j in 0..self.grid.ny {
+            self.inlet[j] = u_in * self.wx[self.grid.xface(0, j)] * self.grid.dy;
+        }
+        self.scales.inlet_velocity = u_in;
+        self.scales.inlet_velocity_si = u_in * self.scales.velocity;
+    }
+
+    /// Integral of w C over the channel.
+    pub fn stored(&self) -> f64 {
+        self.m.iter().sum::<f64>() * self.grid.area()
+    }
+
+    /// Nondimensional end time.
+    pub fn end_time(&self) -> f64 {
+        self.scene.end_time() / self.scales.time
+    }
+
+    /// Centre-line pressure drop p(0, h/2) - p(1, h/2) from boundary-face values (the two middle
+    /// rows averaged when ny is even).
+    pub fn pressure_drop(&self) -> f64 {
+        let ny = self.grid.ny;
+        let rows: Vec<usize> = if ny % 2 == 0 { vec![ny / 2 - 1, ny / 2] } else { vec![ny / 2] };
+        rows.iter().map(|&j| self.p_in[j] - self.p_out[j]).sum::<f64>() / rows.len() as f64
+    }
+
+    /// Largest |face flux| over all faces.
+    pub fn max_face_flux(&self) -> f64 {
+        self.qx.iter().chain(&self.qy).fold(0.0, |a, q| a.max(q.abs()))
+    }
+
+    fn update_bridging(&mut self) {
+        let nxf = self.grid.xfaces();
+        if self.bridging_dep == Dependence::Flow {
+            let (g, u) = (&self.grid, self.scales.velocity);
+            let (nx, ny) = (g.nx, g.ny);
+            for j in 0..ny {
+                for i in 0..=nx {
+                    let f = g.xface(i, j);
+                    let q = self.qx[f];
+                    self.face_c[f] = if i == 0 {
+                        self.scene.injection.concentration
+                    } else if i == nx || q >= 0.0 {
+                        self.c[g.cell(i - 1, j)]
+                    } else {
+                        self.c[g.cell(i, j)]
+                    };
+                    self.face_v[f] = u * q.abs() / (self.wx[f] * g.dy);
+                }
+            }
+            for j in 0..=ny {
+                for i in 0..nx {
+                    let f = g.yface(i, j);
+                    let q = self.qy[f];
+                    let k = if j == 0 || (q < 0.0 && j < ny) { g.cell(i, j.min(ny - 1)) } else { g.cell(i, j - 1) };
+                    self.face_c[nxf + f] = self.c[k];
+                    self.face_v[nxf + f] = u * q.abs() / (self.wy[f] * g.dx);
+                }
+            }
+        }
+        let fs = FaceState { width: &self.face_w, concentration: &self.face_c, speed: &self.face_v, diameter: self.scene.particles.diameter };
+        self.scene.bridging.mobility(&fs, &mut self.face_b);
+        self.bx.copy_from_slice(&self.face_b[..nxf]);
+        self.by.copy_from_slice(&self.face_b[nxf..]);
+    }
+
+    /// Assembles and solves the pressure equation for the current C, then computes face fluxes.
+    pub fn solve_pressure(&mut self) -> Result<SolveStats> {
+        let t0 = Instant::now();
+        let sc = self.scene;
+        let pctx = PackingContext {
+            max_concentration: sc.particles.max_concentration,
+            diameter: sc.particles.diameter,
+            width_scale: sc.channel.width_scale,
+        };
+        sc.packing.mobility(&pctx, sc.rheology.as_ref(), &self.w, &self.c, &mut self.mob);
+        if let Some(bad) = self.mob.iter().position(|m| !(m.is_finite() && *m > 0.0)) {
+            return Err(run_err(self.time, self.step, format!("cell {bad}: mobility {} is not finite and > 0 (C = {})", self.mob[bad], self.c[bad])));
+        }
+        if self.gravity_on {
+            let z = self.scales.density_ratio - 1.0;
+            for (r, c) in self.rho.iter_mut().zip(&self.c) {
+                *r = 1.0 + c * z;
+            }
+        }
+        if !self.leak.is_empty() {
+            // Carter's 1/sqrt(t) is integrable: evaluate it half a step ahead.
+            let t_si = (self.time + 0.5 * self.dt_last) * self.scales.time;
+            sc.leakoff.velocity(t_si, &self.exposure, &mut self.leak);
+            let k = self.scales.length / (self.scales.width_scale * self.scales.velocity) * self.grid.area();
+            for (s, v) in self.source.iter_mut().zip(&self.leak) {
+                *s = -2.0 * v * k;
+            }
+        }
+        let inp = PressureInputs {
+            grid: &self.grid,
+            mob: &self.mob,
+            rho: self.gravity_on.then_some(&self.rho[..]),
+            bu: self.scales.buoyancy_number,
+            inlet: &self.inlet,
+            source: (!self.source.is_empty()).then_some(&self.source[..]),
+        };
+        pressure::assemble(&inp, &mut self.matrix, &mut self.rhs, &mut self.p_out);
+        self.times.assembly += t0.elapsed().as_secs_f64();
+        let label = || sc.linear_solver.label();
+        self.solver.setup(&self.matrix).map_err(|msg| Error::Solver { solver: label(), msg })?;
+        let stats = self
+            .solver
+            .solve(&self.matrix, &self.rhs, &mut self.p)
+            .map_err(|msg| Error::Solver { solver: label(), msg })?;
+        if !stats.relative_residual.is_finite() || self.p.iter().any(|p| !p.is_finite()) {
+            return Err(run_err(self.time, self.step, "the pressure solve produced non-finite values"));
+        }
+        self.times.solver_setup += stats.setup_s;
+        self.times.solve += stats.solve_s;
+        self.solver_iterations += stats.iterations;
+        self.max_residual = self.max_residual.max(stats.relative_residual);
+        let t1 = Instant::now();
+        let inp = PressureInputs {
+            grid: &self.grid,
+            mob: &self.mob,
+            rho: self.gravity_on.then_some(&self.rho[..]),
+            bu: self.scales.buoyancy_number,
+            inlet: &self.inlet,
+            source: None,
+        };
+        pressure::face_fluxes(&inp, &self.p, &self.p_out, &mut self.qx, &mut self.qy, &mut self.p_in);
+        self.times.assembly += t1.elapsed().as_secs_f64();
+        Ok(stats)
+    }
+
+    /// The transport time step allowed by the bound in [`transport`], times the Courant number.
+    pub fn stable_dt(&self) -> f64 {
+        let g = &self.grid;
+        let (nx, ny) = (g.nx, g.ny);
+        let mut dt = f64::INFINITY;
+        let settle = !self.settle_coef.is_empty();
+        for j in 0..ny {
+            for i in 0..nx {
+                let (fl, fr) = (g.xface(i, j), g.xface(i + 1, j));
+                let (fb, ft) = (g.yface(i, j), g.yface(i, j + 1));
+                let mut s = self.bx[fl] * self.qx[fl].abs() + self.bx[fr] * self.qx[fr].abs();
+                s += self.by[fb] * self.qy[fb].abs() + self.by[ft] * self.qy[ft].abs();
+                if settle {
+                    s += self.by[fb] * self.settle_coef[fb].abs() + self.by[ft] * self.settle_coef[ft].abs();
+                }
+                if s > 0.0 {
+                    dt = dt.min(g.area() * self.w[g.cell(i, j)] / (2.0 * s));
+                }
+            }
+        }
+        dt * self.scene.numerics.cfl
+    }
+
+    /// One IMPES step, at most `dt_max` long.
+    pub fn step(&mut self, dt_max: f64) -> Result<StepInfo> {
+        let stats = self.solve_pressure()?;
+        let dp = self.pressure_drop();
+        let t0 = Instant::now();
+        if self.bridging_dep == Dependence::Flow {
+            self.update_bridging();
+        }
+        let dt = self.stable_dt().min(dt_max);
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(run_err(self.time, self.step, format!("time step {dt} is not finite and > 0")));
+        }
+        let c_in = if self.time * self.scales.time < self.scene.injection.duration { self.scene.injection.concentration } else { 0.0 };
+        self.advance(dt, c_in)?;
+        self.times.transport += t0.elapsed().as_secs_f64();
+        self.time += dt;
+        self.step += 1;
+        self.dt_last = dt;
+        Ok(StepInfo { step: self.step, time: self.time, dt, pressure_drop: dp, solve: stats })
+    }
+
+    fn advance(&mut self, dt: f64, c_in: f64) -> Result<()> {
+        let sc = self.scene;
+        let bridged = self.bridging_dep != Dependence::Never;
+        let settling = (!self.settle_coef.is_empty()).then(|| Settling { coef: &self.settle_coef, cstar: self.cstar, law: sc.settling.as_ref() });
+        let inp = StageInputs {
+            grid: &self.grid,
+            limiter: sc.numerics.limiter,
+            qx: &self.qx,
+            qy: &self.qy,
+            bx: bridged.then_some(&self.bx[..]),
+            by: bridged.then_some(&self.by[..]),
+            c_in,
+            settling,
+            cmax: sc.particles.max_concentration,
+        };
+        let tr = &mut self.transport;
+        let err = |msg: String| run_err(self.time, self.step, msg);
+        tr.limited = 0;
+        // Stage 1: m1 = m + dt L(C).
+        tr.fluxes(&inp, &self.c);
+        tr.limit_packing(&self.grid, &self.m, &self.cap, dt).map_err(err)?;
+        let (in1, out1) = tr.apply(&self.grid, &self.m, &self.cap, dt, &mut self.m1);
+        for k in 0..self.m1.len() {
+            self.c1[k] = self.m1[k] / self.w[k];
+        }
+        // Stage 2: m = (m + (m1 + dt L(C1))) / 2.
+        tr.fluxes(&inp, &self.c1);
+        tr.limit_packing(&self.grid, &self.m1, &self.cap, dt).map_err(|m| run_err(self.time, self.step, m))?;
+        let (in2, out2) = tr.apply(&self.grid, &self.m1, &self.cap, dt, &mut self.m2);
+        self.limited_fluxes += tr.limited;
+        let cmax = sc.particles.max_concentration;
+        for k in 0..self.m.len() {
+            self.m[k] = 0.5 * (self.m[k] + self.m2[k]);
+            self.c[k] = (self.m[k] / self.w[k]).min(cmax);
+        }
+        self.mass.injected += 0.5 * dt * (in1 + in2);
+        self.mass.outflow += 0.5 * dt * (out1 + out2);
+        self.mass.stored = self.stored();
+        if let Some(k) = self.c.iter().position(|c| !c.is_finite()) {
+            return Err(run_err(self.time, self.step, format!("non-finite concentration in cell {k}")));
+        }
+        Ok(())
+    }
+
+    /// Runs to the scene's end time, telling `obs` after every step.
+    pub fn run(&mut self, obs: &mut dyn Observer) -> Result<()> {
+        let t_end = self.end_time();
+        let t_inj = self.scene.injection.duration / self.scales.time;
+        while self.time < t_end * (1.0 - 1e-12) {
+            if self.step >= self.scene.numerics.max_steps {
+                return Err(run_err(self.time, self.step, format!("numerics.max_steps = {} reached", self.scene.numerics.max_steps)));
+            }
+            // Land exactly on the end of injection and the end of the run.
+            let target = if self.time < t_inj * (1.0 - 1e-12) { t_inj.min(t_end) } else { t_end };
+            let info = self.step(target - self.time)?;
+            obs.on_step(self, &info)?;
+        }
+        // The reported pressure is that of the final state.
+        self.solve_pressure()?;
+        if self.bridging_dep == Dependence::Flow {
+            self.update_bridging();
+        }
+        Ok(())
+    }
+
+    /// Fraction of the channel area whose cells have any arrested face (B = 0).
+    pub fn bridged_area_fraction(&self) -> f64 {
+        let g = &self.grid;
+        let mut n = 0usize;
+        for j in 0..g.ny {
+            for i in 0..g.nx {
+                let b = self.bx[g.xface(i, j)].min(self.bx[g.xface(i + 1, j)]).min(self.by[g.yface(i, j)]).min(self.by[g.yface(i, j + 1)]);
+                if b < 0.5 {
+                    n += 1;
+                }
+            }
+        }
+        n as f64 / g.cells() as f64
+    }
+
+    /// Fraction of cells at C_max (within 1e-9 relative).
+    pub fn packed_area_fraction(&self) -> f64 {
+        let cmax = self.scene.particles.max_concentration;
+        self.c.iter().filter(|&&c| c >= cmax * (1.0 - 1e-9)).count() as f64 / self.c.len() as f64
+    }
+}

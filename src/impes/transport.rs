@@ -1,0 +1,277 @@
+//! Explicit second-order TVD transport of the particle volume w C (SPEC section 4).
+//!
+//! MUSCL reconstruction of C with a symmetric slope limiter (phi(r) <= min(2, 2r)), upwinded by
+//! the sign of the face flux, SSP-RK2 (Heun) in time with the face fluxes frozen over the step
+//! (IMPES). Settling uses the Godunov flux of the hindered flux C f(C), which is not monotone in C.
+//!
+//! Time-step bound. With such a limiter every reconstructed face value of cell k lies in
+//! [0, 2 C_k], and every Godunov settling flux out of k is at most |v_St| w_f dx 2 C_k. So an Euler
+//! stage keeps w C >= 0 if dt <= A w_k / (2 sum_f (B_f |q_f| + B_f |v_St| w_f dx)) over all faces
+//! of k; in 1D with constant coefficients the same bound is the classical TVD condition
+//! (Courant number 1/2 for phi <= 2). SSP-RK2 is a convex combination of Euler stages, so the
+//! bound carries over. The upper bound C <= C_max is enforced by the packing limiter, which scales
+//! the fluxes into a full cell conservatively (the same face flux leaves the donor).
+
+use crate::grid::Grid;
+use crate::scene::Limiter;
+
+/// Settling data (absent when settling is off).
+pub(crate) struct Settling<'a> {
+    /// v_St w_f dx per y-face (signed: > 0 downward).
+    pub coef: &'a [f64],
+    /// argmax of C f(C) on [0, C_max].
+    pub cstar: f64,
+    pub law: &'a dyn crate::closures::settling::SettlingLaw,
+}
+
+/// Everything one transport stage reads besides the concentration.
+pub(crate) struct StageInputs<'a> {
+    pub grid: &'a Grid,
+    pub limiter: Limiter,
+    pub qx: &'a [f64],
+    pub qy: &'a [f64],
+    /// Particle mobility of x- and y-faces; None when no criterion arrests anything (B = 1).
+    pub bx: Option<&'a [f64]>,
+    pub by: Option<&'a [f64]>,
+    /// Concentration entering at the inlet.
+    pub c_in: f64,
+    pub settling: Option<Settling<'a>>,
+    pub cmax: f64,
+}
+
+/// Workspace of the transport (allocated once per run).
+pub(crate) struct Transport {
+    sx: Vec<f64>,
+    sy: Vec<f64>,
+    pub fx: Vec<f64>,
+    pub fy: Vec<f64>,
+    ylo: Vec<f64>,
+    yhi: Vec<f64>,
+    flo: Vec<f64>,
+    fhi: Vec<f64>,
+    stack: Vec<usize>,
+    queued: Vec<bool>,
+    /// Number of flux scalings by the packing limiter in the last step.
+    pub limited: usize,
+}
+
+#[inline]
+fn limited_slope(lim: Limiter, cm: f64, c: f64, cp: f64) -> f64 {
+    let dl = c - cm;
+    let dr = cp - c;
+    if dl * dr <= 0.0 || dl == 0.0 {
+        return 0.0;
+    }
+    lim.phi(dr / dl) * dl
+}
+
+impl Transport {
+    pub fn new(g: &Grid) -> Self {
+        let n = g.cells();
+        Self {
+            sx: vec![0.0; n],
+            sy: vec![0.0; n],
+            fx: vec![0.0; g.xfaces()],
+            fy: vec![0.0; g.yfaces()],
+            ylo: vec![0.0; g.yfaces()],
+            yhi: vec![0.0; g.yfaces()],
+            flo: vec![0.0; g.yfaces()],
+            fhi: vec![0.0; g.yfaces()],
+            stack: Vec::with_capacity(n),
+            queued: vec![false; n],
+            limited: 0,
+        }
+    }
+
+    /// Limited slopes of C in x and y (first order next to walls and the outlet).
+    fn slopes(&mut self, s: &StageInputs<'_>, c: &[f64]) {
+        let g = s.grid;
+        let (nx, ny) = (g.nx, g.ny);
+        if s.limiter == Limiter::Upwind {
+            self.sx.fill(0.0);
+            self.sy.fill(0.0);
+            return;
+        }
+        for j in 0..ny {
+            let r = j * nx;
+            // Ghost at the inlet: the injected concentration; zero gradient at the outlet.
+            self.sx[r] = limited_slope(s.limiter, s.c_in, c[r], c[r + 1]);
+            for i in 1..nx - 1 {
+                self.sx[r + i] = limited_slope(s.limiter, c[r + i - 1], c[r + i], c[r + i + 1]);
+            }
+            self.sx[r + nx - 1] = 0.0;
+        }
+        for i in 0..nx {
+            self.sy[i] = 0.0;
+            self.sy[(ny - 1) * nx + i] = 0.0;
+        }
+        for j in 1..ny - 1 {
+            for i in 0..nx {
+                let k = j * nx + i;
+                self.sy[k] = limited_slope(s.limiter, c[k - nx], c[k], c[k + nx]);
+            }
+        }
+    }
+
+    /// Particle face fluxes (per face, nondimensional) of concentration field `c`.
+    pub fn fluxes(&mut self, s: &StageInputs<'_>, c: &[f64]) {
+        self.slopes(s, c);
+        let g = s.grid;
+        let (nx, ny) = (g.nx, g.ny);
+        for j in 0..ny {
+            let r = j * nx;
+            let fr = j * (nx + 1);
+            // Inlet: the prescribed flux carries C_in (it is never negative).
+            self.fx[fr] = s.qx[fr] * s.c_in;
+            for i in 1..nx {
+                let q = s.qx[fr + i];
+                let (kl, kr) = (r + i - 1, r + i);
+                let cf = if q >= 0.0 { c[kl] + 0.5 * self.sx[kl] } else { c[kr] - 0.5 * self.sx[kr] };
+                self.fx[fr + i] = q * cf;
+            }
+            // Outlet: zero-gradient, so the boundary value is the last cell's.
+            self.fx[fr + nx] = s.qx[fr + nx] * c[r + nx - 1];
+        }
+        for i in 0..nx {
+            self.fy[i] = 0.0;
+            self.fy[ny * nx + i] = 0.0;
+        }
+        for j in 1..ny {
+            for i in 0..nx {
+                let f = j * nx + i;
+                let (kd, ku) = (f - nx, f);
+                let q = s.qy[f];
+                let lo = c[kd] + 0.5 * self.sy[kd];
+                let hi = c[ku] - 0.5 * self.sy[ku];
+                self.ylo[f] = lo;
+                self.yhi[f] = hi;
+                self.fy[f] = q * if q >= 0.0 { lo } else { hi };
+            }
+        }
+        if let Some(st) = &s.settling {
+            // Godunov flux of F(C) = -v_St w dx C f(C) (positive up) between the states below (lo)
+            // and above (hi) each interior face; C f(C) is unimodal with its maximum at cstar.
+            let range = nx..ny * nx;
+            st.law.hindrance(&self.ylo[range.clone()], s.cmax, &mut self.flo[range.clone()]);
+            st.law.hindrance(&self.yhi[range.clone()], s.cmax, &mut self.fhi[range.clone()]);
+            let mut gstar = [0.0];
+            st.law.hindrance(&[st.cstar], s.cmax, &mut gstar);
+            let gstar = st.cstar * gstar[0];
+            for f in range {
+                let (a, b) = (self.ylo[f], self.yhi[f]);
+                let (ga, gb) = (a * self.flo[f], b * self.fhi[f]);
+                let coef = st.coef[f];
+                let (gmin, gmax) = {
+                    let (lo, hi) = if a <= b { (a, b) } else { (b, a) };
+                    let gmax = if lo <= st.cstar && st.cstar <= hi { gstar } else { ga.max(gb) };
+                    (ga.min(gb), gmax)
+                };
+                // Downward settling (coef > 0): min of F is -coef max G over [a, b] when a <= b.
+                let g = if (a <= b) == (coef >= 0.0) { gmax } else { gmin };
+                self.fy[f] -= coef * g;
+            }
+        }
+        if let Some(bx) = s.bx {
+            for (f, b) in self.fx.iter_mut().zip(bx) {
+                *f *= b;
+            }
+        }
+        if let Some(by) = s.by {
+            for (f, b) in self.fy.iter_mut().zip(by) {
+                *f *= b;
+            }
+        }
+    }
+
+    /// In- and out-flow of cell k with the current fluxes.
+    #[inline]
+    fn in_out(&self, g: &Grid, k: usize) -> (f64, f64) {
+        let (i, j) = (k % g.nx, k / g.nx);
+        let (l, r) = (self.fx[g.xface(i, j)], self.fx[g.xface(i + 1, j)]);
+        let (b, t) = (self.fy[g.yface(i, j)], self.fy[g.yface(i, j + 1)]);
+        let inflow = l.max(0.0) + (-r).max(0.0) + b.max(0.0) + (-t).max(0.0);
+        let outflow = (-l).max(0.0) + r.max(0.0) + (-b).max(0.0) + t.max(0.0);
+        (inflow, outflow)
+    }
+
+    /// Scales the fluxes into cells that would exceed w C_max, conservatively; the donors of the
+    /// scaled fluxes are checked again, so the packed front grows upstream.
+    pub fn limit_packing(&mut self, g: &Grid, m: &[f64], cap: &[f64], dt: f64) -> Result<(), String> {
+        let n = g.cells();
+        let a_dt = g.area() / dt;
+        self.stack.clear();
+        for k in 0..n {
+            let (inflow, outflow) = self.in_out(g, k);
+            if m[k] + (inflow - outflow) / a_dt > cap[k] {
+                self.stack.push(k);
+                self.queued[k] = true;
+            }
+        }
+        let mut work = 0usize;
+        let nx = g.nx;
+        while let Some(k) = self.stack.pop() {
+            self.queued[k] = false;
+            work += 1;
+            if work > 64 * n + 1024 {
+                return Err("the packing limiter did not settle (more than 64 sweeps)".into());
+            }
+            let (inflow, outflow) = self.in_out(g, k);
+            if m[k] + (inflow - outflow) / a_dt <= cap[k] || inflow <= 0.0 {
+                continue;
+            }
+            let theta = (((cap[k] - m[k]) * a_dt + outflow) / inflow).clamp(0.0, 1.0);
+            self.limited += 1;
+            let (i, j) = (k % nx, k / nx);
+            let push = |d: Option<usize>, stack: &mut Vec<usize>, queued: &mut Vec<bool>| {
+                if let Some(d) = d
+                    && !queued[d]
+                {
+                    queued[d] = true;
+                    stack.push(d);
+                }
+            };
+            let fl = g.xface(i, j);
+            if self.fx[fl] > 0.0 {
+                self.fx[fl] *= theta;
+                push((i > 0).then(|| k - 1), &mut self.stack, &mut self.queued);
+            }
+            let fr = g.xface(i + 1, j);
+            if self.fx[fr] < 0.0 {
+                self.fx[fr] *= theta;
+                push((i + 1 < nx).then(|| k + 1), &mut self.stack, &mut self.queued);
+            }
+            let fb = g.yface(i, j);
+            if self.fy[fb] > 0.0 {
+                self.fy[fb] *= theta;
+                push((j > 0).then(|| k - nx), &mut self.stack, &mut self.queued);
+            }
+            let ft = g.yface(i, j + 1);
+            if self.fy[ft] < 0.0 {
+                self.fy[ft] *= theta;
+                push((j + 1 < g.ny).then(|| k + nx), &mut self.stack, &mut self.queued);
+            }
+        }
+        Ok(())
+    }
+
+    /// m_out = m + dt * (divergence of the current fluxes) / area; returns (inlet, outlet) particle
+    /// fluxes of this stage. Values are clipped to [0, cap] only at round-off level; any clipped
+    /// mass shows in the mass balance.
+    pub fn apply(&self, g: &Grid, m: &[f64], cap: &[f64], dt: f64, m_out: &mut [f64]) -> (f64, f64) {
+        let (nx, ny) = (g.nx, g.ny);
+        let s = dt / g.area();
+        for j in 0..ny {
+            for i in 0..nx {
+                let k = g.cell(i, j);
+                let div = self.fx[g.xface(i, j)] - self.fx[g.xface(i + 1, j)] + self.fy[g.yface(i, j)] - self.fy[g.yface(i, j + 1)];
+                m_out[k] = (m[k] + s * div).clamp(0.0, cap[k]);
+            }
+        }
+        let (mut inl, mut out) = (0.0, 0.0);
+        for j in 0..ny {
+            inl += self.fx[g.xface(0, j)];
+            out += self.fx[g.xface(nx, j)];
+        }
+        (inl, out)
+    }
+}

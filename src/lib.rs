@@ -1,0 +1,27 @@
+//! # proppant
+//!
+//! Proppant transport and bridging in hydraulic fractures, after Garagash, Osiptsov and Boronin,
+//! "Dynamic bridging of proppant particles in a hydraulic fracture" (see `SPEC.md` in the shared
+//! folder for the corrected equations).
+//!
+//! The crate is the framework: scene files ([`scene`]), the closure registry ([`registry`]), the
+//! closures of the paper ([`closures`]), the IMPES integrator ([`impes`]), the linear solvers of
+//! the pressure equation ([`linsolve`]), output ([`output`]) and the command line ([`cli`]).
+//! Plugin crates under `plugins/` add closures by implementing the traits in [`closures`] and
+//! registering them with [`register_closure!`]; the application crate `plugins/app` links them all.
+
+pub mod cli;
+pub mod closures;
+pub mod error;
+pub mod grid;
+pub mod impes;
+pub mod linsolve;
+pub mod output;
+pub mod paper;
+pub mod registry;
+pub mod run;
+pub mod scene;
+
+/// Re-exported so that plugin crates can register closures without naming `inventory` versions.
+pub use inventory;
+pub use error::{Error, ParamError};

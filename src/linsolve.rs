@@ -1,0 +1,165 @@
+//! Linear solvers of the pressure equation. As in PETSc, diffsol and faer, a serialisable spec
+//! (chosen by name) builds a solver for a fixed sparsity pattern once; the built solver takes new
+//! values each step (`setup`) and solves with a warm start (`solve`). Krylov methods and
+//! preconditioners are separate registries.
+
+use std::time::Instant;
+
+use crate::ParamError;
+
+mod cholesky;
+
+pub use cholesky::{Cholesky, Lu};
+
+/// Symmetric sparse matrix in compressed rows (full storage, sorted columns). Since it is
+/// symmetric the same arrays are its compressed columns, which is how faer sees it.
+#[derive(Debug, Clone, Default)]
+pub struct CsrMatrix {
+    /// Dimension.
+    pub n: usize,
+    /// Row starts, length n + 1.
+    pub row_ptr: Vec<usize>,
+    /// Column of each stored entry.
+    pub col_idx: Vec<usize>,
+    /// Value of each stored entry.
+    pub vals: Vec<f64>,
+    /// Position of the diagonal entry of each row in `vals`.
+    pub diag: Vec<usize>,
+}
+
+impl CsrMatrix {
+    /// Builds the pattern from sorted, duplicate-free column lists per row (values zero).
+    pub fn from_rows(rows: &[Vec<usize>]) -> Self {
+        let n = rows.len();
+        let mut row_ptr = Vec::with_capacity(n + 1);
+        let mut col_idx = Vec::new();
+        let mut diag = Vec::with_capacity(n);
+        row_ptr.push(0);
+        for (i, r) in rows.iter().enumerate() {
+            for &j in r {
+                if j == i {
+                    diag.push(col_idx.len());
+                }
+                col_idx.push(j);
+            }
+            row_ptr.push(col_idx.len());
+        }
+        let nnz = col_idx.len();
+        Self { n, row_ptr, col_idx, vals: vec![0.0; nnz], diag }
+    }
+
+    /// y = A x.
+    pub fn spmv(&self, x: &[f64], y: &mut [f64]) {
+        for (i, yi) in y.iter_mut().enumerate().take(self.n) {
+            let mut s = 0.0;
+            for k in self.row_ptr[i]..self.row_ptr[i + 1] {
+                s += self.vals[k] * x[self.col_idx[k]];
+            }
+            *yi = s;
+        }
+    }
+
+    /// ||b - A x||_2 / ||b||_2 (or ||b - A x|| if b = 0).
+    pub fn relative_residual(&self, b: &[f64], x: &[f64]) -> f64 {
+        let (mut r2, mut b2) = (0.0, 0.0);
+        for i in 0..self.n {
+            let mut s = b[i];
+            for k in self.row_ptr[i]..self.row_ptr[i + 1] {
+                s -= self.vals[k] * x[self.col_idx[k]];
+            }
+            r2 += s * s;
+            b2 += b[i] * b[i];
+        }
+        if b2 > 0.0 { (r2 / b2).sqrt() } else { r2.sqrt() }
+    }
+
+    /// The faer view of the matrix (as compressed columns, valid because it is symmetric).
+    pub fn as_faer(&self) -> Result<faer::sparse::SparseColMatRef<'_, usize, f64>, String> {
+        let sym = faer::sparse::SymbolicSparseColMatRef::new_checked(self.n, self.n, &self.row_ptr, None, &self.col_idx);
+        Ok(faer::sparse::SparseColMatRef::new(sym, &self.vals))
+    }
+}
+
+/// Why a solve stopped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Converged {
+    /// Direct solve.
+    Direct,
+    /// Relative residual below the tolerance.
+    RelativeTolerance,
+    /// Absolute residual below the tolerance (also: zero right-hand side).
+    AbsoluteTolerance,
+}
+
+/// Statistics of one solve.
+#[derive(Debug, Clone, Copy, serde::Serialize)]
+pub struct SolveStats {
+    /// Iterations (1 for a direct solve).
+    pub iterations: usize,
+    /// Final ||b - A x|| / ||b||.
+    pub relative_residual: f64,
+    /// Seconds spent in `setup` (factorisation, preconditioner) for this solve.
+    pub setup_s: f64,
+    /// Seconds spent in the solve itself.
+    pub solve_s: f64,
+    /// Why it stopped.
+    pub reason: Converged,
+}
+
+/// A solver built for one sparsity pattern.
+pub trait LinearSolver: Send {
+    /// Takes the matrix values of this step (same pattern as at build time).
+    fn setup(&mut self, a: &CsrMatrix) -> Result<(), String>;
+    /// Solves A x = b; `x` holds the initial guess on entry. Errors if it did not converge.
+    fn solve(&mut self, a: &CsrMatrix, b: &[f64], x: &mut [f64]) -> Result<SolveStats, String>;
+}
+
+/// Serialisable solver choice (`[linear_solver] type = "..."`).
+#[typetag::serde(tag = "type")]
+pub trait LinearSolverSpec: Send + Sync + std::fmt::Debug {
+    /// A short label with the preconditioner, e.g. `cg+ic0`.
+    fn label(&self) -> String;
+    /// Builds a solver for the pattern of `a` (values may be zero).
+    fn build(&self, a: &CsrMatrix) -> Result<Box<dyn LinearSolver>, String>;
+    /// Checks parameters.
+    fn prepare(&mut self) -> Result<(), ParamError> {
+        Ok(())
+    }
+    /// True if the solver is iterative (then equivalence tests use its tolerance).
+    fn is_iterative(&self) -> bool {
+        false
+    }
+}
+
+/// A preconditioner built for one pattern.
+pub trait Preconditioner: Send {
+    /// Takes new matrix values.
+    fn setup(&mut self, a: &CsrMatrix) -> Result<(), String>;
+    /// z = M^{-1} r.
+    fn apply(&self, r: &[f64], z: &mut [f64]);
+}
+
+/// Serialisable preconditioner choice (`[linear_solver.preconditioner] type = "..."`).
+#[typetag::serde(tag = "type")]
+pub trait PreconditionerSpec: Send + Sync + std::fmt::Debug {
+    /// Short name.
+    fn label(&self) -> String;
+    /// Builds for the pattern of `a`.
+    fn build(&self, a: &CsrMatrix) -> Result<Box<dyn Preconditioner>, String>;
+    /// True if the preconditioner is symmetric positive definite (usable with CG).
+    fn is_symmetric(&self) -> bool {
+        true
+    }
+}
+
+/// Times `f`.
+pub(crate) fn timed<T>(f: impl FnOnce() -> T) -> (T, f64) {
+    let t = Instant::now();
+    let v = f();
+    (v, t.elapsed().as_secs_f64())
+}
+
+pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}

@@ -1,0 +1,158 @@
+//! Direct solvers from faer: sparse Cholesky (symbolic analysis once per run, numeric
+//! refactorisation into caller-owned buffers every setup) and sparse LU for comparison.
+
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::sparse::linalg::cholesky::{SymbolicCholesky, factorize_symbolic_cholesky};
+use faer::{Conj, MatMut, Par, Side};
+use serde::{Deserialize, Serialize};
+
+use super::{Converged, CsrMatrix, LinearSolver, LinearSolverSpec, SolveStats, timed};
+use crate::registry::Kind;
+
+/// Sparse Cholesky LL^T (faer, AMD ordering): exact up to round-off for the SPD pressure matrix.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Cholesky {}
+
+struct CholeskySolver {
+    symbolic: SymbolicCholesky<usize>,
+    values: Vec<f64>,
+    factor_buf: MemBuffer,
+    solve_buf: MemBuffer,
+    setup_s: f64,
+    factored: bool,
+}
+
+#[typetag::serde(name = "cholesky")]
+impl LinearSolverSpec for Cholesky {
+    fn label(&self) -> String {
+        "cholesky".into()
+    }
+    fn build(&self, a: &CsrMatrix) -> Result<Box<dyn LinearSolver>, String> {
+        let view = a.as_faer()?;
+        let symbolic = factorize_symbolic_cholesky(view.symbolic(), Side::Lower, Default::default(), Default::default())
+            .map_err(|e| format!("symbolic analysis failed: {e:?}"))?;
+        let factor_req = symbolic.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default());
+        let solve_req = symbolic.solve_in_place_scratch::<f64>(1, Par::Seq);
+        Ok(Box::new(CholeskySolver {
+            values: vec![0.0; symbolic.len_val()],
+            factor_buf: MemBuffer::try_new(factor_req).map_err(|e| format!("{e:?}"))?,
+            solve_buf: MemBuffer::try_new(solve_req).map_err(|e| format!("{e:?}"))?,
+            symbolic,
+            setup_s: 0.0,
+            factored: false,
+        }))
+    }
+}
+
+impl LinearSolver for CholeskySolver {
+    fn setup(&mut self, a: &CsrMatrix) -> Result<(), String> {
+        let view = a.as_faer()?;
+        let (res, t) = timed(|| {
+            self.symbolic
+                .factorize_numeric_llt::<f64>(
+                    &mut self.values,
+                    view,
+                    Side::Lower,
+                    Default::default(),
+                    Par::Seq,
+                    MemStack::new(&mut self.factor_buf),
+                    Default::default(),
+                )
+                .map(|_| ())
+        });
+        self.setup_s += t;
+        self.factored = res.is_ok();
+        res.map_err(|e| format!("the matrix is not positive definite ({e:?})"))
+    }
+
+    fn solve(&mut self, a: &CsrMatrix, b: &[f64], x: &mut [f64]) -> Result<SolveStats, String> {
+        if !self.factored {
+            return Err("solve called before a successful setup".into());
+        }
+        let ((), solve_s) = timed(|| {
+            x.copy_from_slice(b);
+            let llt = faer::sparse::linalg::cholesky::LltRef::new(&self.symbolic, &self.values);
+            llt.solve_in_place_with_conj(
+                Conj::No,
+                MatMut::from_column_major_slice_mut(x, a.n, 1),
+                Par::Seq,
+                MemStack::new(&mut self.solve_buf),
+            );
+        });
+        let stats = SolveStats {
+            iterations: 1,
+            relative_residual: a.relative_residual(b, x),
+            setup_s: std::mem::take(&mut self.setup_s),
+            solve_s,
+            reason: Converged::Direct,
+        };
+        Ok(stats)
+    }
+}
+
+/// Sparse LU (faer) with the symbolic analysis reused: 2-4x slower than Cholesky on this SPD
+/// matrix, kept for comparison.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Lu {}
+
+struct LuSolver {
+    symbolic: faer::sparse::linalg::solvers::SymbolicLu<usize>,
+    lu: Option<faer::sparse::linalg::solvers::Lu<usize, f64>>,
+    setup_s: f64,
+}
+
+#[typetag::serde(name = "lu")]
+impl LinearSolverSpec for Lu {
+    fn label(&self) -> String {
+        "lu".into()
+    }
+    fn build(&self, a: &CsrMatrix) -> Result<Box<dyn LinearSolver>, String> {
+        let symbolic = faer::sparse::linalg::solvers::SymbolicLu::try_new(a.as_faer()?.symbolic())
+            .map_err(|e| format!("symbolic LU failed: {e:?}"))?;
+        Ok(Box::new(LuSolver { symbolic, lu: None, setup_s: 0.0 }))
+    }
+}
+
+impl LinearSolver for LuSolver {
+    fn setup(&mut self, a: &CsrMatrix) -> Result<(), String> {
+        let view = a.as_faer()?;
+        let (lu, t) = timed(|| faer::sparse::linalg::solvers::Lu::try_new_with_symbolic(self.symbolic.clone(), view));
+        self.setup_s += t;
+        self.lu = Some(lu.map_err(|e| format!("LU factorisation failed: {e:?}"))?);
+        Ok(())
+    }
+    fn solve(&mut self, a: &CsrMatrix, b: &[f64], x: &mut [f64]) -> Result<SolveStats, String> {
+        use faer::prelude::Solve;
+        let lu = self.lu.as_ref().ok_or("solve called before a successful setup")?;
+        let ((), solve_s) = timed(|| {
+            x.copy_from_slice(b);
+            lu.solve_in_place(MatMut::from_column_major_slice_mut(x, a.n, 1));
+        });
+        Ok(SolveStats {
+            iterations: 1,
+            relative_residual: a.relative_residual(b, x),
+            setup_s: std::mem::take(&mut self.setup_s),
+            solve_s,
+            reason: Converged::Direct,
+        })
+    }
+}
+
+crate::register_closure!(
+    Kind::LinearSolver,
+    dyn LinearSolverSpec,
+    Cholesky,
+    "cholesky",
+    "sparse LL^T (faer, AMD), symbolic analysis once, numeric refactorisation every step",
+    []
+);
+crate::register_closure!(
+    Kind::LinearSolver,
+    dyn LinearSolverSpec,
+    Lu,
+    "lu",
+    "sparse LU (faer), symbolic analysis once",
+    []
+);

@@ -1,0 +1,190 @@
+//! PNG pictures with plotters, using the DejaVu Sans font shipped in the crate (a bare machine
+//! has no system fonts; see NOTES.md).
+
+use std::path::Path;
+use std::sync::Once;
+
+use plotters::prelude::*;
+
+use super::temp_path;
+use crate::error::{Error, Result};
+
+static FONT: Once = Once::new();
+
+/// Registers the shipped font under "sans-serif" (once per process).
+pub fn register_font() {
+    FONT.call_once(|| {
+        let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, include_bytes!("DejaVuSans.ttf"));
+    });
+}
+
+fn plot_err(path: &Path, e: impl std::fmt::Display) -> Error {
+    Error::io(path, std::io::Error::other(e.to_string()))
+}
+
+/// The "jet" colour map on [0, 1].
+pub fn jet(t: f64) -> RGBColor {
+    let t = if t.is_finite() { t.clamp(0.0, 1.0) } else { 0.0 };
+    let f = |x: f64| (1.5 - (4.0 * t - x).abs()).clamp(0.0, 1.0);
+    RGBColor((255.0 * f(3.0)) as u8, (255.0 * f(2.0)) as u8, (255.0 * f(1.0)) as u8)
+}
+
+/// A cell field on an nx x ny grid covering [0, lx] x [0, ly] (metres), as a map with a colour bar
+/// on [vmin, vmax].
+pub struct FieldMap<'a> {
+    /// Title above the map.
+    pub title: String,
+    /// Values, row-major by y (`k = j * nx + i`).
+    pub values: &'a [f64],
+    /// Cells along x.
+    pub nx: usize,
+    /// Cells along y.
+    pub ny: usize,
+    /// Physical extent along x [m].
+    pub lx: f64,
+    /// Physical extent along y [m].
+    pub ly: f64,
+    /// Colour bar range.
+    pub range: (f64, f64),
+    /// Colour bar label.
+    pub label: String,
+}
+
+/// Writes `map` as a PNG (atomically).
+pub fn write_field_map(map: &FieldMap<'_>, path: &Path) -> Result<()> {
+    register_font();
+    let tmp = temp_path(path);
+    let (w_px, map_h) = (1200u32, (1000.0 * map.ly / map.lx).clamp(150.0, 700.0) as u32);
+    let h_px = map_h + 140;
+    {
+        let root = BitMapBackend::new(&tmp, (w_px, h_px)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| plot_err(path, e))?;
+        let (main, bar) = root.split_horizontally(w_px - 150);
+        let mut chart = ChartBuilder::on(&main)
+            .caption(&map.title, ("sans-serif", 20))
+            .margin(10)
+            .x_label_area_size(40)
+            .y_label_area_size(55)
+            .build_cartesian_2d(0.0..map.lx, 0.0..map.ly)
+            .map_err(|e| plot_err(path, e))?;
+        chart
+            .configure_mesh()
+            .disable_mesh()
+            .x_desc("x [m]")
+            .y_desc("y [m]")
+            .label_style(("sans-serif", 14))
+            .draw()
+            .map_err(|e| plot_err(path, e))?;
+        let (dx, dy) = (map.lx / map.nx as f64, map.ly / map.ny as f64);
+        let (lo, hi) = map.range;
+        let span = if hi > lo { hi - lo } else { 1.0 };
+        chart
+            .draw_series((0..map.ny).flat_map(|j| {
+                (0..map.nx).map(move |i| {
+                    let v = map.values[j * map.nx + i];
+                    let c = jet((v - lo) / span);
+                    Rectangle::new([(i as f64 * dx, j as f64 * dy), ((i + 1) as f64 * dx, (j + 1) as f64 * dy)], c.filled())
+                })
+            }))
+            .map_err(|e| plot_err(path, e))?;
+        let mut cb = ChartBuilder::on(&bar)
+            .margin_top(40)
+            .margin_bottom(50)
+            .margin_right(70)
+            .y_label_area_size(0)
+            .right_y_label_area_size(60)
+            .build_cartesian_2d(0.0..1.0, lo..lo + span)
+            .map_err(|e| plot_err(path, e))?;
+        cb.configure_mesh()
+            .disable_mesh()
+            .disable_x_axis()
+            .y_desc(map.label.as_str())
+            .label_style(("sans-serif", 14))
+            .draw()
+            .map_err(|e| plot_err(path, e))?;
+        let nb = 200;
+        cb.draw_series((0..nb).map(|k| {
+            let (a, b) = (lo + span * k as f64 / nb as f64, lo + span * (k + 1) as f64 / nb as f64);
+            Rectangle::new([(0.0, a), (1.0, b)], jet((k as f64 + 0.5) / nb as f64).filled())
+        }))
+        .map_err(|e| plot_err(path, e))?;
+        root.present().map_err(|e| plot_err(path, e))?;
+    }
+    std::fs::rename(&tmp, path).map_err(|e| Error::io(path, e))
+}
+
+/// One curve of a line plot.
+pub struct Series {
+    /// Legend name.
+    pub name: String,
+    /// Points (x, y).
+    pub points: Vec<(f64, f64)>,
+}
+
+/// A line plot with optional log axes, written atomically.
+pub fn write_line_plot(title: &str, xlabel: &str, ylabel: &str, series: &[Series], log: (bool, bool), path: &Path) -> Result<()> {
+    register_font();
+    let tmp = temp_path(path);
+    let pts = series.iter().flat_map(|s| s.points.iter()).filter(|(x, y)| x.is_finite() && y.is_finite() && (!log.0 || *x > 0.0) && (!log.1 || *y > 0.0));
+    let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+    for &(x, y) in pts {
+        x0 = x0.min(x);
+        x1 = x1.max(x);
+        y0 = y0.min(y);
+        y1 = y1.max(y);
+    }
+    if !x0.is_finite() {
+        (x0, x1, y0, y1) = (1.0, 10.0, 1.0, 10.0);
+    }
+    let pad = |a: f64, b: f64, lg: bool| {
+        if lg {
+            (a / 1.5, b * 1.5)
+        } else {
+            let d = if b > a { 0.05 * (b - a) } else { 0.5 * a.abs().max(1.0) };
+            (a - d, b + d)
+        }
+    };
+    let (x0, x1) = pad(x0, x1, log.0);
+    let (y0, y1) = pad(y0, y1, log.1);
+    {
+        let root = BitMapBackend::new(&tmp, (900, 600)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| plot_err(path, e))?;
+        macro_rules! draw {
+            ($xr:expr, $yr:expr) => {{
+                let mut chart = ChartBuilder::on(&root)
+                    .caption(title, ("sans-serif", 20))
+                    .margin(15)
+                    .x_label_area_size(45)
+                    .y_label_area_size(70)
+                    .build_cartesian_2d($xr, $yr)
+                    .map_err(|e| plot_err(path, e))?;
+                chart.configure_mesh().x_desc(xlabel).y_desc(ylabel).label_style(("sans-serif", 14)).draw().map_err(|e| plot_err(path, e))?;
+                for (k, s) in series.iter().enumerate() {
+                    let color = Palette99::pick(k).to_rgba();
+                    let pts: Vec<(f64, f64)> = s.points.iter().copied().filter(|(x, y)| x.is_finite() && y.is_finite()).collect();
+                    chart
+                        .draw_series(LineSeries::new(pts.clone(), color.stroke_width(2)))
+                        .map_err(|e| plot_err(path, e))?
+                        .label(s.name.as_str())
+                        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
+                    chart.draw_series(pts.into_iter().map(|p| Circle::new(p, 4, color.filled()))).map_err(|e| plot_err(path, e))?;
+                }
+                chart
+                    .configure_series_labels()
+                    .background_style(WHITE.mix(0.8))
+                    .border_style(BLACK)
+                    .label_font(("sans-serif", 14))
+                    .draw()
+                    .map_err(|e| plot_err(path, e))?;
+            }};
+        }
+        match log {
+            (true, true) => draw!((x0..x1).log_scale(), (y0..y1).log_scale()),
+            (true, false) => draw!((x0..x1).log_scale(), y0..y1),
+            (false, true) => draw!(x0..x1, (y0..y1).log_scale()),
+            (false, false) => draw!(x0..x1, y0..y1),
+        }
+        root.present().map_err(|e| plot_err(path, e))?;
+    }
+    std::fs::rename(&tmp, path).map_err(|e| Error::io(path, e))
+}

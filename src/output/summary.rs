@@ -1,0 +1,114 @@
+//! `summary.json`: the contract of SPEC section 5 plus cost and accuracy of the run.
+
+use serde::Serialize;
+
+use crate::impes::{MassBalance, PhaseTimes, Scales, Simulation};
+
+/// Pressure drop, dimensionless and in Pa.
+#[derive(Debug, Clone, Serialize)]
+pub struct PressureDrop {
+    /// (p(0, h/2) - p(1, h/2)) / (mu U L / w0^2).
+    pub dimensionless: f64,
+    /// The same in Pa.
+    pub pa: f64,
+}
+
+/// Mass balance block.
+#[derive(Debug, Clone, Serialize)]
+pub struct MassBlock {
+    /// (stored - initial - injected + outflow) / injected.
+    pub relative_error: f64,
+    /// The terms.
+    #[serde(flatten)]
+    pub terms: MassBalance,
+}
+
+/// Solver block.
+#[derive(Debug, Clone, Serialize)]
+pub struct SolverBlock {
+    /// Solver label (`cholesky`, `cg+ic0`, ...).
+    pub name: String,
+    /// Sum of iterations over all solves.
+    pub total_iterations: usize,
+    /// Number of solves.
+    pub solves: usize,
+    /// Largest final relative residual of any solve.
+    pub max_relative_residual: f64,
+}
+
+/// Concentration statistics.
+#[derive(Debug, Clone, Serialize)]
+pub struct ConcentrationBlock {
+    /// max C.
+    pub max: f64,
+    /// min C.
+    pub min: f64,
+    /// Area mean of C.
+    pub mean: f64,
+}
+
+/// Everything `summary.json` holds.
+#[derive(Debug, Clone, Serialize)]
+pub struct Summary {
+    /// Scene name.
+    pub scene: String,
+    /// Centre-line pressure drop at the end.
+    pub pressure_drop: PressureDrop,
+    /// Particle mass balance.
+    pub mass_balance: MassBlock,
+    /// Time steps.
+    pub steps: usize,
+    /// Wall time of the time loop [s].
+    pub wall_time_s: f64,
+    /// Wall time per phase [s].
+    pub time_per_phase_s: PhaseTimes,
+    /// The pressure solver.
+    pub linear_solver: SolverBlock,
+    /// C statistics.
+    pub concentration: ConcentrationBlock,
+    /// Fraction of cells with an arrested face.
+    pub bridged_area_fraction: f64,
+    /// Fraction of cells at C_max.
+    pub packed_area_fraction: f64,
+    /// Flux scalings by the packing limiter.
+    pub limited_fluxes: usize,
+    /// Mesh.
+    pub grid: [usize; 2],
+    /// Simulated time [s].
+    pub end_time_s: f64,
+    /// Scales and dimensionless groups.
+    pub scales: Scales,
+}
+
+impl Summary {
+    /// Summary of a finished run.
+    pub fn of(sim: &Simulation<'_>, wall_time_s: f64) -> Self {
+        let dp = sim.pressure_drop();
+        let n = sim.c.len() as f64;
+        Summary {
+            scene: sim.scene.name.clone(),
+            pressure_drop: PressureDrop { dimensionless: dp, pa: dp * sim.scales.pressure },
+            mass_balance: MassBlock { relative_error: sim.mass.relative_error(), terms: sim.mass },
+            steps: sim.step,
+            wall_time_s,
+            time_per_phase_s: sim.times,
+            linear_solver: SolverBlock {
+                name: sim.scene.linear_solver.label(),
+                total_iterations: sim.solver_iterations,
+                solves: sim.step + 1,
+                max_relative_residual: sim.max_residual,
+            },
+            concentration: ConcentrationBlock {
+                max: sim.c.iter().fold(0.0, |a: f64, &b| a.max(b)),
+                min: sim.c.iter().fold(f64::INFINITY, |a: f64, &b| a.min(b)),
+                mean: sim.c.iter().sum::<f64>() / n,
+            },
+            bridged_area_fraction: sim.bridged_area_fraction(),
+            packed_area_fraction: sim.packed_area_fraction(),
+            limited_fluxes: sim.limited_fluxes,
+            grid: [sim.grid.nx, sim.grid.ny],
+            end_time_s: sim.time * sim.scales.time,
+            scales: sim.scales.clone(),
+        }
+    }
+}

@@ -1,0 +1,212 @@
+//! The closure registry: one `inventory` entry per implementation, for listing, did-you-mean and
+//! the round-trip test. Deserialisation itself goes through `typetag`; [`register_closure!`] writes
+//! both registrations from one line, so the two cannot drift (a test checks every entry).
+
+use serde::Serialize;
+
+/// The kinds of pluggable objects.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Kind {
+    /// Aperture field w(x, y, t) ([`crate::closures::width::WidthField`]).
+    Width,
+    /// Bridging criterion ([`crate::closures::bridging::BridgingCriterion`]).
+    Bridging,
+    /// Settling law ([`crate::closures::settling::SettlingLaw`]).
+    Settling,
+    /// Suspension rheology ([`crate::closures::rheology::Rheology`]).
+    Rheology,
+    /// Mobility of packed and near-packed cells ([`crate::closures::packing::PackedBed`]).
+    Packing,
+    /// Leak-off law ([`crate::closures::leakoff::LeakOff`]).
+    Leakoff,
+    /// Krylov or direct solver of the pressure equation ([`crate::linsolve::LinearSolverSpec`]).
+    LinearSolver,
+    /// Preconditioner for Krylov solvers ([`crate::linsolve::PreconditionerSpec`]).
+    Preconditioner,
+}
+
+impl Kind {
+    /// Every kind, in listing order.
+    pub const ALL: [Kind; 8] = [
+        Kind::Width,
+        Kind::Bridging,
+        Kind::Settling,
+        Kind::Rheology,
+        Kind::Packing,
+        Kind::Leakoff,
+        Kind::LinearSolver,
+        Kind::Preconditioner,
+    ];
+
+    /// The kind's name on the command line (`proppant list bridging`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Kind::Width => "width",
+            Kind::Bridging => "bridging",
+            Kind::Settling => "settling",
+            Kind::Rheology => "rheology",
+            Kind::Packing => "packing",
+            Kind::Leakoff => "leakoff",
+            Kind::LinearSolver => "linear_solver",
+            Kind::Preconditioner => "preconditioner",
+        }
+    }
+
+    /// Where the kind lives in a scene file.
+    pub fn scene_key(self) -> &'static str {
+        match self {
+            Kind::Width => "channel.width",
+            Kind::Preconditioner => "linear_solver.preconditioner",
+            k => k.name(),
+        }
+    }
+
+    /// Parses a kind name.
+    pub fn from_name(name: &str) -> Option<Kind> {
+        Kind::ALL.into_iter().find(|k| k.name() == name)
+    }
+
+    /// Deserialises `table` as this kind (through typetag) and serialises it back.
+    pub fn roundtrip(self, table: toml::Table) -> Result<toml::Table, String> {
+        use crate::closures::{bridging, leakoff, packing, rheology, settling, width};
+        use crate::linsolve;
+        fn rt<T: ?Sized>(table: toml::Table) -> Result<toml::Table, String>
+        where
+            Box<T>: serde::de::DeserializeOwned + Serialize,
+        {
+            let b: Box<T> = table.try_into().map_err(|e: toml::de::Error| e.message().to_string())?;
+            to_table(&b)
+        }
+        match self {
+            Kind::Width => rt::<dyn width::WidthField>(table),
+            Kind::Bridging => rt::<dyn bridging::BridgingCriterion>(table),
+            Kind::Settling => rt::<dyn settling::SettlingLaw>(table),
+            Kind::Rheology => rt::<dyn rheology::Rheology>(table),
+            Kind::Packing => rt::<dyn packing::PackedBed>(table),
+            Kind::Leakoff => rt::<dyn leakoff::LeakOff>(table),
+            Kind::LinearSolver => rt::<dyn linsolve::LinearSolverSpec>(table),
+            Kind::Preconditioner => rt::<dyn linsolve::PreconditionerSpec>(table),
+        }
+    }
+}
+
+/// A documented parameter of a closure.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct Param {
+    /// Field name in the closure's TOML table.
+    pub name: &'static str,
+    /// What it is, with units in brackets.
+    pub doc: &'static str,
+}
+
+/// One registered implementation.
+#[derive(Debug)]
+pub struct Entry {
+    /// Its kind.
+    pub kind: Kind,
+    /// Its tag: the `type = "..."` value in a scene; public API, never renamed.
+    pub name: &'static str,
+    /// One line with the equation it implements.
+    pub summary: &'static str,
+    /// Documented parameters (must match the fields of the default value; a test checks).
+    pub params: &'static [Param],
+    /// The default value serialised to TOML (with its `type` key).
+    pub default: fn() -> toml::Table,
+    /// The crate that registered it.
+    pub crate_name: &'static str,
+}
+
+inventory::collect!(Entry);
+
+/// Serialises a boxed closure to a TOML table (the `type` key included).
+pub fn to_table<T: Serialize + ?Sized>(value: &T) -> Result<toml::Table, String> {
+    toml::Table::try_from(value).map_err(|e| e.to_string())
+}
+
+/// Every registered entry, sorted by kind then name.
+pub fn entries() -> Vec<&'static Entry> {
+    let mut v: Vec<&'static Entry> = inventory::iter::<Entry>.into_iter().collect();
+    v.sort_by(|a, b| (a.kind, a.name).cmp(&(b.kind, b.name)));
+    v
+}
+
+/// Entries of one kind.
+pub fn of_kind(kind: Kind) -> Vec<&'static Entry> {
+    entries().into_iter().filter(|e| e.kind == kind).collect()
+}
+
+/// Looks up a name within a kind.
+pub fn find(kind: Kind, name: &str) -> Option<&'static Entry> {
+    of_kind(kind).into_iter().find(|e| e.name == name)
+}
+
+/// Levenshtein distance, for did-you-mean.
+fn edit_distance(a: &str, b: &str) -> usize {
+    let b: Vec<char> = b.chars().collect();
+    let mut prev: Vec<usize> = (0..=b.len()).collect();
+    for (i, ca) in a.chars().enumerate() {
+        let mut cur = vec![i + 1; b.len() + 1];
+        for (j, &cb) in b.iter().enumerate() {
+            let sub = prev[j] + usize::from(ca != cb);
+            cur[j + 1] = sub.min(prev[j + 1] + 1).min(cur[j] + 1);
+        }
+        prev = cur;
+    }
+    prev[b.len()]
+}
+
+/// The closest of `candidates` to `word`, if it is close enough to be a typo.
+pub fn did_you_mean<'a>(word: &str, candidates: impl IntoIterator<Item = &'a str>) -> Option<&'a str> {
+    candidates
+        .into_iter()
+        .map(|c| (edit_distance(word, c), c))
+        .filter(|(d, c)| *d <= 2.max(c.len() / 3))
+        .min_by_key(|(d, _)| *d)
+        .map(|(_, c)| c)
+}
+
+/// The error message for an unknown name of `kind`.
+pub fn unknown_name_message(kind: Kind, name: &str) -> String {
+    let names: Vec<&str> = of_kind(kind).iter().map(|e| e.name).collect();
+    let hint = did_you_mean(name, names.iter().copied())
+        .map(|s| format!(" did you mean `{s}`?"))
+        .unwrap_or_default();
+    format!(
+        "{}.type: unknown {} `{}`;{} valid names: {}",
+        kind.scene_key(),
+        kind.name(),
+        name,
+        hint,
+        names.join(", ")
+    )
+}
+
+/// Registers a closure with both registries: typetag (through the `#[typetag::serde(name = ...)]`
+/// on its impl, which must use the same name) and the inventory listing used here.
+///
+/// ```ignore
+/// proppant::register_closure!(
+///     Kind::Bridging, dyn BridgingCriterion, Kinematic, "kinematic",
+///     "B = 1 if w* > b d (paper eq. Bridg_Std)",
+///     [("factor", "b: critical aperture over diameter [-]")]
+/// );
+/// ```
+#[macro_export]
+macro_rules! register_closure {
+    ($kind:expr, $trait:ty, $ty:ty, $name:literal, $summary:literal, [$(($p:literal, $d:literal)),* $(,)?]) => {
+        $crate::inventory::submit! {
+            $crate::registry::Entry {
+                kind: $kind,
+                name: $name,
+                summary: $summary,
+                params: &[$($crate::registry::Param { name: $p, doc: $d }),*],
+                default: || {
+                    let b: Box<$trait> = Box::new(<$ty as ::core::default::Default>::default());
+                    $crate::registry::to_table(&b).expect("a default closure serialises to TOML")
+                },
+                crate_name: env!("CARGO_PKG_NAME"),
+            }
+        }
+    };
+}

@@ -1,0 +1,147 @@
+//! Running a scene end to end: the time loop with a progress bar, the time series, ParaView
+//! snapshots, and the final outputs. On an error the outputs of the last good state are still
+//! written, then the error is returned.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use indicatif::{ProgressBar, ProgressStyle};
+
+use crate::error::{Error, Result};
+use crate::impes::{Observer, Simulation, StepInfo};
+use crate::output::{self, plot, summary::Summary, vtk};
+use crate::scene::Scene;
+
+/// How to run.
+#[derive(Debug, Clone, Default)]
+pub struct RunOptions {
+    /// Output folder (nothing is written when None).
+    pub out: Option<PathBuf>,
+    /// Show a progress bar on stderr.
+    pub progress: bool,
+    /// Label shown before the progress bar.
+    pub label: String,
+}
+
+struct Recorder {
+    csv: String,
+    bar: Option<ProgressBar>,
+    t_end: f64,
+    vtk_every: usize,
+    out: Option<PathBuf>,
+    snapshots: Vec<(f64, String)>,
+}
+
+impl Observer for Recorder {
+    fn on_step(&mut self, sim: &Simulation<'_>, s: &StepInfo) -> Result<()> {
+        let m = &sim.mass;
+        let _ = writeln!(
+            self.csv,
+            "{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.3e},{},{:.3e}",
+            s.time * sim.scales.time,
+            s.dt * sim.scales.time,
+            s.pressure_drop,
+            m.injected,
+            m.stored,
+            m.outflow,
+            m.relative_error(),
+            s.solve.relative_residual,
+            s.solve.iterations,
+            s.solve.setup_s + s.solve.solve_s,
+        );
+        if !s.pressure_drop.is_finite() {
+            return Err(Error::Run { time: s.time, step: s.step, msg: "the pressure drop is not finite".into() });
+        }
+        if let Some(bar) = &self.bar
+            && (s.step % 16 == 0 || s.time >= self.t_end)
+        {
+            bar.set_position((1000.0 * s.time / self.t_end).round() as u64);
+            bar.set_message(format!("step {} dt {:.2e} s, dp {:.4}", s.step, s.dt * sim.scales.time, s.pressure_drop));
+        }
+        if self.vtk_every > 0
+            && s.step % self.vtk_every == 0
+            && let Some(dir) = &self.out
+        {
+            let name = format!("fields_{:07}.vti", s.step);
+            vtk::write_vti(sim, &dir.join(&name))?;
+            self.snapshots.push((s.time * sim.scales.time, name));
+        }
+        Ok(())
+    }
+}
+
+const CSV_HEADER: &str = "t_s,dt_s,pressure_drop,injected,stored,outflow,mass_error,solver_residual,solver_iterations,solver_s\n";
+
+/// Writes the final outputs of `sim` into `dir`.
+pub fn write_outputs(sim: &Simulation<'_>, summary: &Summary, dir: &Path, series: &str, snapshots: &[(f64, String)]) -> Result<()> {
+    output::ensure_dir(dir)?;
+    let json = serde_json::to_string_pretty(summary).map_err(|e| Error::io(dir, std::io::Error::other(e)))?;
+    output::write_atomic(&dir.join("summary.json"), json.as_bytes())?;
+    output::write_atomic(&dir.join("scene.resolved.toml"), sim.scene.resolved_toml()?.as_bytes())?;
+    output::write_atomic(&dir.join("timeseries.csv"), series.as_bytes())?;
+    vtk::write_vti(sim, &dir.join("fields.vti"))?;
+    if !snapshots.is_empty() {
+        let mut all = snapshots.to_vec();
+        all.push((sim.time * sim.scales.time, "fields.vti".into()));
+        vtk::write_pvd(&all, &dir.join("fields.pvd"))?;
+    }
+    if sim.scene.output.png {
+        let sc = &sim.scales;
+        let map = plot::FieldMap {
+            title: format!(
+                "{}: C at t = {:.1} min, dp = {:.2} ({:.3e} Pa)",
+                if sim.scene.name.is_empty() { "scene" } else { &sim.scene.name },
+                sim.time * sc.time / 60.0,
+                summary.pressure_drop.dimensionless,
+                summary.pressure_drop.pa
+            ),
+            values: &sim.c,
+            nx: sim.grid.nx,
+            ny: sim.grid.ny,
+            lx: sc.length,
+            ly: sc.height,
+            range: (0.0, sim.scene.particles.max_concentration),
+            label: "C".into(),
+        };
+        plot::write_field_map(&map, &dir.join("concentration.png"))?;
+    }
+    Ok(())
+}
+
+/// Runs `scene` to its end time and writes its outputs.
+pub fn run_scene(scene: &Scene, opts: &RunOptions) -> Result<Summary> {
+    let mut sim = Simulation::new(scene)?;
+    let bar = opts.progress.then(|| {
+        let b = ProgressBar::new(1000);
+        b.set_style(
+            ProgressStyle::with_template("{prefix:>28} [{bar:30}] {percent:>3}% {elapsed_precise} ETA {eta} {msg}")
+                .unwrap_or_else(|_| ProgressStyle::default_bar())
+                .progress_chars("=> "),
+        );
+        b.set_prefix(opts.label.clone());
+        b
+    });
+    let mut rec = Recorder {
+        csv: String::from(CSV_HEADER),
+        bar,
+        t_end: sim.end_time(),
+        vtk_every: scene.output.vtk_every,
+        out: opts.out.clone(),
+        snapshots: Vec::new(),
+    };
+    if let Some(dir) = &opts.out {
+        output::ensure_dir(dir)?;
+    }
+    let t0 = Instant::now();
+    let res = sim.run(&mut rec);
+    let wall = t0.elapsed().as_secs_f64();
+    if let Some(bar) = &rec.bar {
+        bar.finish_and_clear();
+    }
+    let summary = Summary::of(&sim, wall);
+    if let Some(dir) = &opts.out {
+        write_outputs(&sim, &summary, dir, &rec.csv, &rec.snapshots)?;
+    }
+    res.map(|()| summary)
+}
