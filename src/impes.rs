@@ -19,7 +19,7 @@ use crate::grid::Grid;
 use crate::linsolve::{CsrMatrix, LinearSolver, SolveStats};
 use crate::scene::Scene;
 
-mod pressure;
+pub mod pressure;
 pub(crate) mod transport;
 
 use pressure::PressureInputs;

@@ -8,13 +8,15 @@
 use crate::grid::Grid;
 use crate::linsolve::CsrMatrix;
 
+/// Harmonic mean 2ab / (a + b) (0 if both are 0).
 #[inline]
-pub(crate) fn harmonic(a: f64, b: f64) -> f64 {
+pub fn harmonic(a: f64, b: f64) -> f64 {
     if a + b > 0.0 { 2.0 * a * b / (a + b) } else { 0.0 }
 }
 
-/// Inputs of one assembly.
-pub(crate) struct PressureInputs<'a> {
+/// Inputs of one assembly (public so that solver studies can assemble matrices themselves).
+pub struct PressureInputs<'a> {
+    /// The mesh.
     pub grid: &'a Grid,
     /// Cell mobility M = w^3 / (12 mu_m).
     pub mob: &'a [f64],
@@ -30,7 +32,7 @@ pub(crate) struct PressureInputs<'a> {
 
 /// Fills the values of `a` (fixed five-point pattern), the right-hand side and the outlet
 /// Dirichlet profile `p_out` (one per row).
-pub(crate) fn assemble(inp: &PressureInputs<'_>, a: &mut CsrMatrix, rhs: &mut [f64], p_out: &mut [f64]) {
+pub fn assemble(inp: &PressureInputs<'_>, a: &mut CsrMatrix, rhs: &mut [f64], p_out: &mut [f64]) {
     let g = inp.grid;
     let (nx, ny) = (g.nx, g.ny);
     let (rx, ry) = (g.dy / g.dx, g.dx / g.dy);
@@ -109,7 +111,7 @@ pub(crate) fn assemble(inp: &PressureInputs<'_>, a: &mut CsrMatrix, rhs: &mut [f
 /// Face fluxes from the pressure: `qx` (x-faces, positive along +x) and `qy` (y-faces, positive
 /// up), both total volume fluxes through the face (nondimensional, per face). Also returns the
 /// inlet boundary pressure of every row in `p_in`.
-pub(crate) fn face_fluxes(inp: &PressureInputs<'_>, p: &[f64], p_out: &[f64], qx: &mut [f64], qy: &mut [f64], p_in: &mut [f64]) {
+pub fn face_fluxes(inp: &PressureInputs<'_>, p: &[f64], p_out: &[f64], qx: &mut [f64], qy: &mut [f64], p_in: &mut [f64]) {
     let g = inp.grid;
     let (nx, ny) = (g.nx, g.ny);
     let (rx, ry) = (g.dy / g.dx, g.dx / g.dy);

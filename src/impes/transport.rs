@@ -51,6 +51,7 @@ pub(crate) struct Transport {
     fhi: Vec<f64>,
     stack: Vec<usize>,
     queued: Vec<bool>,
+    visits: Vec<u8>,
     /// Number of flux scalings by the packing limiter in the last step.
     pub limited: usize,
 }
@@ -79,6 +80,7 @@ impl Transport {
             fhi: vec![0.0; g.yfaces()],
             stack: Vec::with_capacity(n),
             queued: vec![false; n],
+            visits: vec![0; n],
             limited: 0,
         }
     }
@@ -195,7 +197,9 @@ impl Transport {
     }
 
     /// Scales the fluxes into cells that would exceed w C_max, conservatively; the donors of the
-    /// scaled fluxes are checked again, so the packed front grows upstream.
+    /// scaled fluxes are checked again, so the packed front grows upstream. A cell revisited more
+    /// than `MAX_VISITS` times (a circulation loop converging geometrically) has its inflow closed
+    /// entirely, which ends the loop: with no inflow it can only lose particles.
     pub fn limit_packing(&mut self, g: &Grid, m: &[f64], cap: &[f64], dt: f64) -> Result<(), String> {
         let n = g.cells();
         let a_dt = g.area() / dt;
@@ -207,19 +211,22 @@ impl Transport {
                 self.queued[k] = true;
             }
         }
+        const MAX_VISITS: u8 = 8;
+        self.visits.fill(0);
         let mut work = 0usize;
         let nx = g.nx;
         while let Some(k) = self.stack.pop() {
             self.queued[k] = false;
             work += 1;
-            if work > 64 * n + 1024 {
-                return Err("the packing limiter did not settle (more than 64 sweeps)".into());
+            if work > 4 * (MAX_VISITS as usize + 1) * n {
+                return Err("the packing limiter did not settle".into());
             }
             let (inflow, outflow) = self.in_out(g, k);
-            if m[k] + (inflow - outflow) / a_dt <= cap[k] || inflow <= 0.0 {
+            if m[k] + (inflow - outflow) / a_dt <= cap[k] * (1.0 + 4.0 * f64::EPSILON) || inflow <= 0.0 {
                 continue;
             }
-            let theta = (((cap[k] - m[k]) * a_dt + outflow) / inflow).clamp(0.0, 1.0);
+            self.visits[k] = self.visits[k].saturating_add(1);
+            let theta = if self.visits[k] > MAX_VISITS { 0.0 } else { (((cap[k] - m[k]) * a_dt + outflow) / inflow).clamp(0.0, 1.0) };
             self.limited += 1;
             let (i, j) = (k % nx, k / nx);
             let push = |d: Option<usize>, stack: &mut Vec<usize>, queued: &mut Vec<bool>| {

@@ -1,0 +1,114 @@
+//! Scene files: the paper scenes validate, the bad corpus is rejected naming the key, nothing
+//! panics, overrides work, and the resolved scene round-trips.
+
+mod common;
+
+use std::path::Path;
+
+use proppant::scene::Scene;
+
+#[test]
+fn all_paper_scenes_validate() {
+    let dir = common::root().join("examples/scenes");
+    let mut n = 0;
+    for (name, _) in proppant::paper::SCENES {
+        let path = dir.join(format!("{name}.toml"));
+        let s = Scene::load(&path, &[]).unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert_eq!(s.name, name);
+        assert_eq!((s.grid.nx, s.grid.ny), (301, 101));
+        n += 1;
+    }
+    assert_eq!(n, 8);
+}
+
+#[test]
+fn paper_table_has_four_rows() {
+    let t = proppant::paper::table1();
+    assert_eq!(t.len(), 4);
+    assert_eq!(t[0].standard, 89.15);
+    assert_eq!(t[2].standard, 327.96);
+}
+
+#[test]
+fn bad_scene_corpus_is_rejected_with_the_key() {
+    let dir = common::tests_dir().join("bad_scenes");
+    let mut files: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().path()).collect();
+    files.sort();
+    assert!(files.len() >= 20, "the corpus must have at least 20 bad scenes, has {}", files.len());
+    for f in files {
+        let text = std::fs::read_to_string(&f).unwrap();
+        let expect = text.lines().next().and_then(|l| l.strip_prefix("# expect: ")).unwrap_or_else(|| panic!("{}: first line must be `# expect: ...`", f.display()));
+        let res = std::panic::catch_unwind(|| Scene::load(&f, &[]));
+        let res = res.unwrap_or_else(|_| panic!("{} panicked", f.display()));
+        let err = match res {
+            Ok(_) => panic!("{} was accepted", f.display()),
+            Err(e) => e.to_string(),
+        };
+        assert!(err.contains(expect), "{}: error `{err}` does not contain `{expect}`", f.display());
+    }
+}
+
+#[test]
+fn unknown_name_lists_valid_names() {
+    let err = Scene::from_str_with(&common::base_scene(), &["bridging.type=kinematc".into()], Path::new(".")).unwrap_err().to_string();
+    for n in ["none", "kinematic", "concentration", "velocity_window"] {
+        assert!(err.contains(n), "{err}");
+    }
+    assert!(err.contains("did you mean `kinematic`"), "{err}");
+}
+
+#[test]
+fn set_overrides_values_and_switches_closures() {
+    let text = common::base_scene();
+    let s = common::scene(&text, &["grid.nx=33", "bridging.type=velocity_window", "bridging.critical_speed=0.1", "injection.concentration=0.1"]);
+    assert_eq!(s.grid.nx, 33);
+    assert_eq!(s.injection.concentration, 0.1);
+    let t = s.resolved_toml().unwrap();
+    assert!(t.contains("type = \"velocity_window\""), "{t}");
+    assert!(t.contains("critical_speed = 0.1"), "{t}");
+    // Switching the type drops the old closure's parameters.
+    let s = common::scene(&t, &["bridging.type=kinematic", "bridging.factor=2.6"]);
+    let t2 = s.resolved_toml().unwrap();
+    assert!(t2.contains("factor = 2.6") && !t2.contains("critical_speed"), "{t2}");
+    // A bad --set names its key.
+    let e = Scene::from_str_with(&text, &["grid.nx".into()], Path::new(".")).unwrap_err().to_string();
+    assert!(e.contains("expected key.path=value"), "{e}");
+    let e = Scene::from_str_with(&text, &["grid.nx=1".into()], Path::new(".")).unwrap_err().to_string();
+    assert!(e.contains("grid.nx"), "{e}");
+}
+
+#[test]
+fn resolved_scene_round_trips_with_every_default() {
+    let s = common::scene(&common::base_scene(), &[]);
+    let t = s.resolved_toml().unwrap();
+    for key in ["[fluid]", "viscosity = 0.003", "[bridging]", "type = \"kinematic\"", "[rheology]", "exponent = 1.89", "[packing]", "type = \"kozeny_carman\"", "[linear_solver]", "cfl = 0.9", "limiter = \"mc\""] {
+        assert!(t.contains(key), "resolved scene lacks `{key}`:\n{t}");
+    }
+    let again = common::scene(&t, &[]).resolved_toml().unwrap();
+    assert_eq!(t, again);
+}
+
+#[test]
+fn table_width_matches_linear_channel() {
+    use proppant::closures::width::{Linear, WidthContext, WidthField};
+    let s = Scene::load(&common::tests_dir().join("scenes/table.toml"), &[]).unwrap();
+    let ctx = WidthContext { length: 100.0, height: 20.0, width_scale: 5e-3 };
+    let x = [0.0, 0.25, 0.5, 0.9, 1.0];
+    let y = [0.0, 0.1, 0.05, 0.2, 0.13];
+    let (mut a, mut b) = ([0.0; 5], [0.0; 5]);
+    s.channel.width.evaluate(&ctx, &x, &y, 0.0, &mut a);
+    Linear { outlet_ratio: 0.3 }.evaluate(&ctx, &x, &y, 0.0, &mut b);
+    // Bilinear interpolation of a linear function is exact up to round-off.
+    for (p, q) in a.iter().zip(&b) {
+        assert!((p - q).abs() < 1e-12, "{a:?} vs {b:?}");
+    }
+}
+
+#[test]
+fn table_parser_rejects_bad_files() {
+    use proppant::closures::width::Table;
+    assert!(Table::parse("a,b,c\n").unwrap_err().contains("header"));
+    assert!(Table::parse("x,y,w\n0,0,1\n1,0,1\n0,1,1\n").unwrap_err().contains("tensor grid"));
+    assert!(Table::parse("x,y,w\n0,0,1\n1,0,-1\n0,1,1\n1,1,1\n").unwrap_err().contains("> 0"));
+    assert!(Table::parse("x,y,w\n0,0,1\n1,0,zz\n0,1,1\n1,1,1\n").unwrap_err().contains("not a finite number"));
+}
