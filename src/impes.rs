@@ -132,6 +132,9 @@ pub struct Simulation<'s> {
     pub m: Vec<f64>,
     /// Cell pressure (nondimensional).
     pub p: Vec<f64>,
+    /// Deviation from the column hydrostatic pressure (the solver's unknown; equals `p` without gravity).
+    pub p_dev: Vec<f64>,
+    p_h: Vec<f64>,
     /// Cell aperture (nondimensional).
     pub w: Vec<f64>,
     /// x- and y-face apertures.
@@ -292,6 +295,8 @@ impl<'s> Simulation<'s> {
             c: vec![0.0; n],
             m: vec![0.0; n],
             p: vec![0.0; n],
+            p_dev: vec![0.0; n],
+            p_h: vec![0.0; if gravity_on { n } else { 0 }],
             qx: vec![0.0; grid.xfaces()],
             qy: vec![0.0; grid.yfaces()],
             bx: vec![1.0; grid.xfaces()],
@@ -455,15 +460,15 @@ impl<'s> Simulation<'s> {
             inlet: &self.inlet,
             source: (!self.source.is_empty()).then_some(&self.source[..]),
         };
-        pressure::assemble(&inp, &mut self.matrix, &mut self.rhs, &mut self.p_out);
+        pressure::assemble(&inp, &mut self.matrix, &mut self.rhs, &mut self.p_out, &mut self.p_h);
         self.times.assembly += t0.elapsed().as_secs_f64();
         let label = || sc.linear_solver.label();
         self.solver.setup(&self.matrix).map_err(|msg| Error::Solver { solver: label(), msg })?;
         let stats = self
             .solver
-            .solve(&self.matrix, &self.rhs, &mut self.p)
+            .solve(&self.matrix, &self.rhs, &mut self.p_dev)
             .map_err(|msg| Error::Solver { solver: label(), msg })?;
-        if !stats.relative_residual.is_finite() || self.p.iter().any(|p| !p.is_finite()) {
+        if !stats.relative_residual.is_finite() || self.p_dev.iter().any(|p| !p.is_finite()) {
             return Err(run_err(self.time, self.step, "the pressure solve produced non-finite values"));
         }
         self.times.solver_setup += stats.setup_s;
@@ -479,7 +484,7 @@ impl<'s> Simulation<'s> {
             inlet: &self.inlet,
             source: None,
         };
-        pressure::face_fluxes(&inp, &self.p, &self.p_out, &mut self.qx, &mut self.qy, &mut self.p_in);
+        pressure::face_fluxes(&inp, &self.p_dev, &self.p_h, &mut self.p, &mut self.qx, &mut self.qy, &mut self.p_in);
         self.times.assembly += t1.elapsed().as_secs_f64();
         Ok(stats)
     }

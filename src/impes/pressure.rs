@@ -4,6 +4,12 @@
 //! outlet Dirichlet values are the discrete hydrostatic profile built from the same face densities
 //! the y-fluxes use, so a stratified fluid at rest has zero face fluxes to round-off.
 //! The matrix is assembled with the sign that makes it SPD: sum over faces of T (p_k - p_nb).
+//!
+//! With gravity the unknown is the deviation p' = p - p_h from the discrete hydrostatic pressure
+//! p_h of each column (built from that column's face densities, and equal to the outlet Dirichlet
+//! profile in the last column). This is the same linear system after a change of variables, but
+//! the large hydrostatic part never passes through the solver, so a laterally uniform
+//! stratification gives p' = 0 and zero fluxes exactly, not just to the solver's round-off.
 
 use crate::grid::Grid;
 use crate::linsolve::CsrMatrix;
@@ -30,9 +36,25 @@ pub struct PressureInputs<'a> {
     pub source: Option<&'a [f64]>,
 }
 
-/// Fills the values of `a` (fixed five-point pattern), the right-hand side and the outlet
-/// Dirichlet profile `p_out` (one per row).
-pub fn assemble(inp: &PressureInputs<'_>, a: &mut CsrMatrix, rhs: &mut [f64], p_out: &mut [f64]) {
+/// Discrete hydrostatic pressure of every column, p_h(i, 0) = -Bu rho dy / 2 and
+/// p_h(i, j) = p_h(i, j - 1) - Bu rho_f dy with rho_f the arithmetic face density.
+pub fn hydrostatic(g: &Grid, rho: &[f64], bu: f64, p_h: &mut [f64]) {
+    let nx = g.nx;
+    for i in 0..nx {
+        p_h[i] = -bu * rho[i] * 0.5 * g.dy;
+    }
+    for j in 1..g.ny {
+        for i in 0..nx {
+            let k = j * nx + i;
+            p_h[k] = p_h[k - nx] - bu * 0.5 * (rho[k - nx] + rho[k]) * g.dy;
+        }
+    }
+}
+
+/// Fills the values of `a` (fixed five-point pattern), the right-hand side for the deviation p'
+/// from `p_h` (see the module docs; `p_h` is computed here when gravity is on and left untouched
+/// otherwise) and the outlet Dirichlet profile `p_out` (one per row).
+pub fn assemble(inp: &PressureInputs<'_>, a: &mut CsrMatrix, rhs: &mut [f64], p_out: &mut [f64], p_h: &mut [f64]) {
     let g = inp.grid;
     let (nx, ny) = (g.nx, g.ny);
     let (rx, ry) = (g.dy / g.dx, g.dx / g.dy);
@@ -41,15 +63,12 @@ pub fn assemble(inp: &PressureInputs<'_>, a: &mut CsrMatrix, rhs: &mut [f64], p_
         Some(s) => rhs.copy_from_slice(s),
         None => rhs.fill(0.0),
     }
-    // Outlet hydrostatic profile from the last column's face densities.
+    // Outlet hydrostatic profile: the last column's p_h.
     match inp.rho {
         Some(rho) => {
-            let mut p = -inp.bu * rho[g.cell(nx - 1, 0)] * 0.5 * g.dy;
-            p_out[0] = p;
-            for j in 1..ny {
-                let rf = 0.5 * (rho[g.cell(nx - 1, j - 1)] + rho[g.cell(nx - 1, j)]);
-                p -= inp.bu * rf * g.dy;
-                p_out[j] = p;
+            hydrostatic(g, rho, inp.bu, p_h);
+            for j in 0..ny {
+                p_out[j] = p_h[g.cell(nx - 1, j)];
             }
         }
         None => p_out.fill(0.0),
@@ -67,18 +86,17 @@ pub fn assemble(inp: &PressureInputs<'_>, a: &mut CsrMatrix, rhs: &mut [f64], p_
                 a.vals[pos] = -t;
                 pos += 1;
                 diag += t;
-                if let Some(rho) = inp.rho {
-                    // Flux up through the bottom face: T (p_D - p_k) - T Bu rho_f dy; its gravity
-                    // part moves to the right-hand side of cell k with a minus sign.
-                    let gf = t * inp.bu * 0.5 * (rho[k] + rho[k - nx]) * g.dy;
-                    rhs[k] -= gf;
-                }
+                // The y-face gravity term T (p_h,D - p_h,k - Bu rho_f dy) is zero by construction.
             }
             if i > 0 {
                 let t = harmonic(mk, inp.mob[k - 1]) * rx;
                 a.vals[pos] = -t;
                 pos += 1;
                 diag += t;
+                if inp.rho.is_some() {
+                    // Outflow T (p_k - p_L) = T (p'_k - p'_L) + T (p_h,k - p_h,L).
+                    rhs[k] -= t * (p_h[k] - p_h[k - 1]);
+                }
             } else {
                 rhs[k] += inp.inlet[j];
             }
@@ -89,42 +107,49 @@ pub fn assemble(inp: &PressureInputs<'_>, a: &mut CsrMatrix, rhs: &mut [f64], p_
                 a.vals[pos] = -t;
                 pos += 1;
                 diag += t;
+                if inp.rho.is_some() {
+                    rhs[k] -= t * (p_h[k] - p_h[k + 1]);
+                }
             } else {
-                let t = mk * 2.0 * rx;
-                diag += t;
-                rhs[k] += t * p_out[j];
+                // Outlet: T (p_k - p_out) = T p'_k since p_out is this column's p_h (0 without gravity).
+                diag += mk * 2.0 * rx;
             }
             if j + 1 < ny {
                 let t = harmonic(mk, inp.mob[k + nx]) * ry;
                 a.vals[pos] = -t;
                 diag += t;
-                if let Some(rho) = inp.rho {
-                    let gf = t * inp.bu * 0.5 * (rho[k] + rho[k + nx]) * g.dy;
-                    rhs[k] += gf;
-                }
             }
             a.vals[dpos] = diag;
         }
     }
 }
 
-/// Face fluxes from the pressure: `qx` (x-faces, positive along +x) and `qy` (y-faces, positive
-/// up), both total volume fluxes through the face (nondimensional, per face). Also returns the
-/// inlet boundary pressure of every row in `p_in`.
-pub fn face_fluxes(inp: &PressureInputs<'_>, p: &[f64], p_out: &[f64], qx: &mut [f64], qy: &mut [f64], p_in: &mut [f64]) {
+/// Face fluxes from the deviation `pd` = p' and `p_h` (ignored without gravity): `qx` (x-faces,
+/// positive along +x) and `qy` (y-faces, positive up), both total volume fluxes through the face
+/// (nondimensional). Writes the full pressure into `p` and the inlet boundary pressure of every
+/// row into `p_in`.
+pub fn face_fluxes(inp: &PressureInputs<'_>, pd: &[f64], p_h: &[f64], p: &mut [f64], qx: &mut [f64], qy: &mut [f64], p_in: &mut [f64]) {
     let g = inp.grid;
     let (nx, ny) = (g.nx, g.ny);
     let (rx, ry) = (g.dy / g.dx, g.dx / g.dy);
+    let grav = inp.rho.is_some();
+    for k in 0..g.cells() {
+        p[k] = if grav { pd[k] + p_h[k] } else { pd[k] };
+    }
     for j in 0..ny {
         let k0 = g.cell(0, j);
         qx[g.xface(0, j)] = inp.inlet[j];
         p_in[j] = p[k0] + inp.inlet[j] / (inp.mob[k0] * 2.0 * rx);
         for i in 1..nx {
             let k = g.cell(i, j);
-            qx[g.xface(i, j)] = harmonic(inp.mob[k - 1], inp.mob[k]) * rx * (p[k - 1] - p[k]);
+            let mut dp = pd[k - 1] - pd[k];
+            if grav {
+                dp += p_h[k - 1] - p_h[k];
+            }
+            qx[g.xface(i, j)] = harmonic(inp.mob[k - 1], inp.mob[k]) * rx * dp;
         }
         let kl = g.cell(nx - 1, j);
-        qx[g.xface(nx, j)] = inp.mob[kl] * 2.0 * rx * (p[kl] - p_out[j]);
+        qx[g.xface(nx, j)] = inp.mob[kl] * 2.0 * rx * pd[kl];
     }
     for i in 0..nx {
         qy[g.yface(i, 0)] = 0.0;
@@ -133,12 +158,7 @@ pub fn face_fluxes(inp: &PressureInputs<'_>, p: &[f64], p_out: &[f64], qx: &mut 
     for j in 1..ny {
         for i in 0..nx {
             let (kd, ku) = (g.cell(i, j - 1), g.cell(i, j));
-            let t = harmonic(inp.mob[kd], inp.mob[ku]) * ry;
-            let mut q = t * (p[kd] - p[ku]);
-            if let Some(rho) = inp.rho {
-                q -= t * inp.bu * 0.5 * (rho[kd] + rho[ku]) * g.dy;
-            }
-            qy[g.yface(i, j)] = q;
+            qy[g.yface(i, j)] = harmonic(inp.mob[kd], inp.mob[ku]) * ry * (pd[kd] - pd[ku]);
         }
     }
 }
