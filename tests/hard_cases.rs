@@ -1,0 +1,162 @@
+//! The paper scenes and the hard cases run to their end with C in [0, C_max], no NaN and the
+//! particle mass conserved to round-off (the scheme is conservative, so 1e-12, not the paper's 1e-3).
+
+mod common;
+
+use proppant::impes::{Observer, Quiet, Simulation, StepInfo};
+use proppant::scene::Scene;
+
+/// Mass-balance tolerance: the scheme is conservative, so the error is the round-off of summing
+/// ~1e3-1e4 steps of ~1e3 cell updates (~1e-15 each, relative).
+const MASS_TOL: f64 = 1e-12;
+
+fn check(sim: &Simulation<'_>, what: &str) {
+    let cmax = sim.scene.particles.max_concentration;
+    assert!(sim.c.iter().all(|c| c.is_finite() && *c >= 0.0 && *c <= cmax), "{what}: C outside [0, C_max]");
+    assert!(sim.p.iter().all(|p| p.is_finite()), "{what}: non-finite pressure");
+    assert!(sim.pressure_drop().is_finite(), "{what}");
+    let e = sim.mass.relative_error();
+    assert!(e.abs() < MASS_TOL, "{what}: mass error {e:e}");
+    assert!((sim.time - sim.end_time()).abs() <= 1e-12 * sim.end_time(), "{what}: stopped at {} of {}", sim.time, sim.end_time());
+}
+
+fn paper(name: &str, extra: &[&str]) -> Scene {
+    let mut sets: Vec<String> = vec!["grid.nx=60".into(), "grid.ny=20".into()];
+    sets.extend(extra.iter().map(|s| s.to_string()));
+    proppant::paper::scene(name, &sets).unwrap()
+}
+
+#[test]
+fn all_paper_scenes_conserve_mass_and_stay_bounded() {
+    for (name, _) in proppant::paper::SCENES {
+        let s = paper(name, &[]);
+        let mut sim = Simulation::new(&s).unwrap();
+        sim.run(&mut Quiet).unwrap();
+        check(&sim, name);
+        assert!(sim.mass.injected > 0.0);
+    }
+}
+
+#[test]
+fn injection_near_packing() {
+    let s = paper("linear-neutral-standard", &["injection.concentration=0.6", "injection.duration=3000.0"]);
+    let mut sim = Simulation::new(&s).unwrap();
+    sim.run(&mut Quiet).unwrap();
+    check(&sim, "C_in = 0.6");
+    assert!(sim.packed_area_fraction() > 0.0);
+}
+
+#[test]
+fn near_closed_outlet() {
+    let s = paper("linear-neutral-standard", &["channel.width.outlet_ratio=0.05"]);
+    let mut sim = Simulation::new(&s).unwrap();
+    sim.run(&mut Quiet).unwrap();
+    check(&sim, "w1 = 0.05");
+}
+
+#[test]
+fn sand_at_the_papers_buoyancy_number() {
+    let s = paper("linear-sand-standard", &[]);
+    let mut sim = Simulation::new(&s).unwrap();
+    let bu = sim.scales.buoyancy_number;
+    assert!((bu - 3270.0).abs() < 1.0, "Bu = {bu}");
+    sim.run(&mut Quiet).unwrap();
+    check(&sim, "sand");
+    // The sand slumps: the bottom row holds more particles than the top row.
+    let (nx, ny) = (sim.grid.nx, sim.grid.ny);
+    let bottom: f64 = sim.c[..nx].iter().sum();
+    let top: f64 = sim.c[(ny - 1) * nx..].iter().sum();
+    assert!(bottom > 2.0 * top, "bottom {bottom} top {top}");
+}
+
+/// Around a packed zone in slumping sand the flow reverses: some interior x-faces carry flux
+/// against the injection.
+#[test]
+fn flow_reversal_around_a_packed_zone() {
+    struct MinFlux(f64);
+    impl Observer for MinFlux {
+        fn on_step(&mut self, sim: &Simulation<'_>, _: &StepInfo) -> proppant::error::Result<()> {
+            let g = &sim.grid;
+            for j in 0..g.ny {
+                for i in 1..g.nx {
+                    self.0 = self.0.min(sim.qx[g.xface(i, j)]);
+                }
+            }
+            Ok(())
+        }
+    }
+    let s = paper("elliptic-sand-dynamic", &[]);
+    let mut sim = Simulation::new(&s).unwrap();
+    let mut obs = MinFlux(0.0);
+    sim.run(&mut obs).unwrap();
+    check(&sim, "reversal");
+    assert!(obs.0 < 0.0, "no reversed x-flux");
+    assert!(sim.packed_area_fraction() > 0.0);
+}
+
+#[test]
+fn bridged_zone_of_the_elliptic_channel() {
+    let s = paper("elliptic-neutral-standard", &[]);
+    let mut sim = Simulation::new(&s).unwrap();
+    sim.run(&mut Quiet).unwrap();
+    check(&sim, "elliptic bridged");
+    assert!(sim.bridged_area_fraction() > 0.1);
+    assert!(sim.packed_area_fraction() > 0.0);
+}
+
+#[test]
+fn hindered_settling_in_a_closed_box() {
+    for law in ["stokes", "allen_newton"] {
+        let s = common::scene(
+            &common::base_scene(),
+            &["grid.nx=8", "grid.ny=24", "particles.density=2600.0", "channel.width.type=uniform", "bridging.type=none", &format!("settling.type={law}"), "numerics.end_time=400.0", "injection.concentration=0.0"],
+        );
+        let mut sim = Simulation::new(&s).unwrap();
+        sim.set_inlet_velocity(0.0);
+        sim.set_concentration(&vec![0.2; sim.grid.cells()]).unwrap();
+        sim.run(&mut Quiet).unwrap();
+        check(&sim, law);
+        // Particles collect at the bottom (hindrance makes the last approach to C_max slow, so
+        // "more than twice the initial 0.2") and the top clears.
+        let nx = sim.grid.nx;
+        assert!(sim.c[0] > 0.4, "{law}: bottom C = {}", sim.c[0]);
+        assert!(sim.c[sim.c.len() - nx] < 1e-3, "{law}: top C = {}", sim.c[sim.c.len() - nx]);
+    }
+}
+
+/// The packing limiter: a packed cell takes no more particles (C never exceeds C_max), the cells
+/// packed against the bridge (their downstream face arrests, B = 0) stay packed, and the packed
+/// block attached to the bridge grows upstream.
+#[test]
+fn packed_front_grows_upstream() {
+    let s = paper("linear-neutral-standard", &["injection.concentration=0.3", "numerics.end_time=3000.0", "injection.duration=3000.0"]);
+    let mut sim = Simulation::new(&s).unwrap();
+    let cmax = 0.65;
+    let (nx, mid) = (sim.grid.nx, sim.grid.ny / 2);
+    // The bridge line: the first x-face with B = 0 on the middle row (kinematic: x > 0.714).
+    let ib = (0..=nx).find(|&i| sim.bx[sim.grid.xface(i, mid)] == 0.0).unwrap();
+    assert_eq!(ib, 43, "bridge line at x = {}", ib as f64 / nx as f64);
+    let packed = |sim: &Simulation<'_>, i: usize| sim.c[mid * nx + i] >= cmax * (1.0 - 1e-9);
+    let mut fronts = Vec::new();
+    let mut bridge_cell_packed = false;
+    let t_end = sim.end_time();
+    while sim.time < t_end * (1.0 - 1e-12) {
+        sim.step(t_end - sim.time).unwrap();
+        assert!(sim.c.iter().all(|&c| c <= cmax), "C above C_max");
+        if bridge_cell_packed {
+            assert!(packed(&sim, ib - 1), "the cell against the bridge lost particles");
+        }
+        bridge_cell_packed = packed(&sim, ib - 1);
+        if bridge_cell_packed {
+            let mut i = ib - 1;
+            while i > 0 && packed(&sim, i - 1) {
+                i -= 1;
+            }
+            fronts.push(i);
+        }
+    }
+    check(&sim, "packing");
+    assert!(fronts.len() > 10, "no packing");
+    assert!(fronts.windows(2).all(|w| w[1] <= w[0]), "the packed block shrank: {fronts:?}");
+    assert!(fronts.last().unwrap() + 3 <= fronts[0], "the front did not grow upstream: {:?}", (fronts[0], fronts.last()));
+}
