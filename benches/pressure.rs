@@ -1,1 +1,83 @@
-fn main(){}
+//! Criterion benchmarks of the pressure solve, named `{solver}/{matrix}/{nx}x{ny}`, and of one
+//! full IMPES step. Run with `cargo bench -p proppant --bench pressure`.
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use proppant::grid::Grid;
+use proppant::impes::pressure::{PressureInputs, assemble};
+use proppant::linsolve::CsrMatrix;
+use proppant::registry::{self, Kind};
+
+/// The clean matrix (linear channel, C = 0) or the packed one: a band of cells at the packed-bed
+/// mobility across the whole section (1e6 contrast near the bridging line).
+fn matrix(nx: usize, ny: usize, packed: bool) -> (CsrMatrix, Vec<f64>) {
+    let g = Grid::new(nx, ny, 0.2);
+    let (xc, _) = g.cell_centres();
+    let mob: Vec<f64> = xc
+        .iter()
+        .map(|&x| {
+            let w = 1.0 - 0.7 * x;
+            if packed && (0.65..0.714).contains(&x) {
+                w * 2.26e-5 / 1e2
+            } else {
+                w * w * w / 12.0
+            }
+        })
+        .collect();
+    let inlet = vec![g.dy; ny];
+    let inp = PressureInputs {
+        grid: &g,
+        mob: &mob,
+        rho: None,
+        bu: 0.0,
+        inlet: &inlet,
+        source: None,
+    };
+    let mut a = CsrMatrix::from_rows(&g.five_point_rows());
+    let (mut b, mut p_out) = (vec![0.0; g.cells()], vec![0.0; ny]);
+    assemble(&inp, &mut a, &mut b, &mut p_out, &mut []);
+    (a, b)
+}
+
+fn solvers(c: &mut Criterion) {
+    for (nx, ny) in [(301, 101)] {
+        for packed in [false, true] {
+            let (a, b) = matrix(nx, ny, packed);
+            for e in registry::of_kind(Kind::LinearSolver) {
+                let spec: Box<dyn proppant::linsolve::LinearSolverSpec> =
+                    toml::Value::Table((e.default)()).try_into().unwrap();
+                let mut s = spec.build(&a).unwrap();
+                let name = format!(
+                    "{}/{}/{nx}x{ny}",
+                    spec.label(),
+                    if packed { "packed" } else { "clean" }
+                );
+                let mut x = vec![0.0; a.n];
+                c.bench_function(&name, |bch| {
+                    bch.iter(|| {
+                        s.setup(&a).unwrap();
+                        x.fill(0.0);
+                        s.solve(&a, &b, &mut x).unwrap()
+                    })
+                });
+            }
+        }
+    }
+}
+
+fn impes_step(c: &mut Criterion) {
+    let sc = proppant::paper::scene("linear-sand-standard", &[]).unwrap();
+    let mut sim = proppant::impes::Simulation::new(&sc).unwrap();
+    for _ in 0..50 {
+        sim.step(f64::INFINITY).unwrap();
+    }
+    c.bench_function("impes_step/linear-sand-standard/301x101", |b| {
+        b.iter(|| sim.step(f64::INFINITY).unwrap())
+    });
+}
+
+criterion_group! {
+    name = benches;
+    config = Criterion::default().sample_size(10);
+    targets = solvers, impes_step
+}
+criterion_main!(benches);

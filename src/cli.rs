@@ -87,12 +87,22 @@ fn list(kind: Option<&str>, json: bool) -> anyhow::Result<String> {
     let kinds: Vec<Kind> = match kind {
         None => Kind::ALL.to_vec(),
         Some(k) => vec![Kind::from_name(k).with_context(|| {
-            format!("unknown kind `{k}`; valid kinds: {}", Kind::ALL.iter().map(|k| k.name()).collect::<Vec<_>>().join(", "))
+            format!(
+                "unknown kind `{k}`; valid kinds: {}",
+                Kind::ALL
+                    .iter()
+                    .map(|k| k.name())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            )
         })?],
     };
     if json {
         let mut v = Vec::new();
-        for e in registry::entries().into_iter().filter(|e| kinds.contains(&e.kind)) {
+        for e in registry::entries()
+            .into_iter()
+            .filter(|e| kinds.contains(&e.kind))
+        {
             let default = (e.default)();
             v.push(serde_json::json!({
                 "kind": e.kind.name(),
@@ -112,10 +122,16 @@ fn list(kind: Option<&str>, json: bool) -> anyhow::Result<String> {
     for k in kinds {
         s.push_str(&format!("{} ([{}] type = ...)\n", k.name(), k.scene_key()));
         for e in registry::of_kind(k) {
-            s.push_str(&format!("  {:<16} {}  [{}]\n", e.name, e.summary, e.crate_name));
+            s.push_str(&format!(
+                "  {:<16} {}  [{}]\n",
+                e.name, e.summary, e.crate_name
+            ));
             let default = (e.default)();
             for p in e.params {
-                let d = default.get(p.name).map(|v| v.to_string()).unwrap_or_else(|| "-".into());
+                let d = default
+                    .get(p.name)
+                    .map(|v| v.to_string())
+                    .unwrap_or_else(|| "-".into());
                 s.push_str(&format!("      {:<24} = {:<10} {}\n", p.name, d, p.doc));
             }
         }
@@ -134,12 +150,32 @@ where
         Some(Command::List { kind, json }) => list(kind.as_deref(), json),
         Some(Command::Check { scene, sets }) => {
             let sc = Scene::load(&scene, &sets)?;
-            Ok(format!("# {}: valid\n{}", scene.display(), sc.resolved_toml()?))
+            Ok(format!(
+                "# {}: valid\n{}",
+                scene.display(),
+                sc.resolved_toml()?
+            ))
         }
-        Some(Command::Run { scene, sets, out, quiet }) => {
+        Some(Command::Run {
+            scene,
+            sets,
+            out,
+            quiet,
+        }) => {
             let sc = Scene::load(&scene, &sets)?;
-            let label = if sc.name.is_empty() { scene.display().to_string() } else { sc.name.clone() };
-            let s = run_scene(&sc, &RunOptions { out: Some(out.clone()), progress: !quiet, label })?;
+            let label = if sc.name.is_empty() {
+                scene.display().to_string()
+            } else {
+                sc.name.clone()
+            };
+            let s = run_scene(
+                &sc,
+                &RunOptions {
+                    out: Some(out.clone()),
+                    progress: !quiet,
+                    label,
+                },
+            )?;
             Ok(format!(
                 "{}: dp = {:.6} ({:.6e} Pa), {} steps, {:.2} s wall (solve {:.2} s), mass error {:.2e}, max C {:.4}\nwrote {}\n",
                 sc.name,
@@ -153,19 +189,36 @@ where
                 out.display()
             ))
         }
-        Some(Command::Paper { full, nx, ny, sets, out, quiet }) => paper(full, nx, ny, &sets, &out, !quiet),
+        Some(Command::Paper {
+            full,
+            nx,
+            ny,
+            sets,
+            out,
+            quiet,
+        }) => paper(full, nx, ny, &sets, &out, !quiet),
         None => paper(cli.full, None, None, &[], &cli.out, true),
     }
 }
 
-fn paper(full: bool, nx: Option<usize>, ny: Option<usize>, sets: &[String], out: &std::path::Path, progress: bool) -> anyhow::Result<String> {
+fn paper(
+    full: bool,
+    nx: Option<usize>,
+    ny: Option<usize>,
+    sets: &[String],
+    out: &std::path::Path,
+    progress: bool,
+) -> anyhow::Result<String> {
     let (dx, dy) = if full { (301, 101) } else { DEFAULT_PAPER_GRID };
     let (nx, ny) = (nx.unwrap_or(dx), ny.unwrap_or(dy));
     if nx < 2 || ny < 2 {
         bail!("--nx and --ny must be >= 2");
     }
     let (_, table) = crate::paper::compare(nx, ny, sets, out, progress)?;
-    Ok(format!("{table}\nwrote {}/ (summary.json, concentration.png, fields.vti per scene; table1.md)\n", out.display()))
+    Ok(format!(
+        "{table}\nwrote {}/ (summary.json, concentration.png, fields.vti per scene; table1.md)\n",
+        out.display()
+    ))
 }
 
 /// Entry point of the binary: prints the result or the error, and sets the exit code.

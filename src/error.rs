@@ -15,12 +15,19 @@ pub struct ParamError {
 impl ParamError {
     /// An error for field `key`.
     pub fn new(key: impl Into<String>, msg: impl Into<String>) -> Self {
-        Self { key: key.into(), msg: msg.into() }
+        Self {
+            key: key.into(),
+            msg: msg.into(),
+        }
     }
 
     /// Prefixes the key with the table it lives in (`factor` -> `bridging.factor`).
     pub fn within(self, prefix: &str) -> Self {
-        let key = if self.key.is_empty() { prefix.to_string() } else { format!("{prefix}.{}", self.key) };
+        let key = if self.key.is_empty() {
+            prefix.to_string()
+        } else {
+            format!("{prefix}.{}", self.key)
+        };
         Self { key, msg: self.msg }
     }
 }
@@ -30,7 +37,10 @@ pub fn positive(key: &str, value: f64) -> Result<(), ParamError> {
     if value.is_finite() && value > 0.0 {
         Ok(())
     } else {
-        Err(ParamError::new(key, format!("expected a finite number > 0, got {value}")))
+        Err(ParamError::new(
+            key,
+            format!("expected a finite number > 0, got {value}"),
+        ))
     }
 }
 
@@ -39,7 +49,10 @@ pub fn non_negative(key: &str, value: f64) -> Result<(), ParamError> {
     if value.is_finite() && value >= 0.0 {
         Ok(())
     } else {
-        Err(ParamError::new(key, format!("expected a finite number >= 0, got {value}")))
+        Err(ParamError::new(
+            key,
+            format!("expected a finite number >= 0, got {value}"),
+        ))
     }
 }
 
@@ -48,7 +61,10 @@ pub fn in_range(key: &str, value: f64, lo: f64, hi: f64) -> Result<(), ParamErro
     if value.is_finite() && value >= lo && value <= hi {
         Ok(())
     } else {
-        Err(ParamError::new(key, format!("expected a finite number in [{lo}, {hi}], got {value}")))
+        Err(ParamError::new(
+            key,
+            format!("expected a finite number in [{lo}, {hi}], got {value}"),
+        ))
     }
 }
 
@@ -92,7 +108,10 @@ pub enum Error {
 impl Error {
     /// An I/O error on `path`.
     pub fn io(path: impl AsRef<std::path::Path>, source: std::io::Error) -> Self {
-        Self::Io { path: path.as_ref().display().to_string(), source }
+        Self::Io {
+            path: path.as_ref().display().to_string(),
+            source,
+        }
     }
 }
 

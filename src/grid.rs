@@ -21,7 +21,13 @@ pub struct Grid {
 impl Grid {
     /// A mesh of nx x ny cells on [0, 1] x [0, h].
     pub fn new(nx: usize, ny: usize, h: f64) -> Self {
-        Self { nx, ny, h, dx: 1.0 / nx as f64, dy: h / ny as f64 }
+        Self {
+            nx,
+            ny,
+            h,
+            dx: 1.0 / nx as f64,
+            dy: h / ny as f64,
+        }
     }
     /// Number of cells.
     pub fn cells(&self) -> usize {

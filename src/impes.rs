@@ -189,7 +189,11 @@ pub struct Simulation<'s> {
 }
 
 fn run_err(sim_t: f64, step: usize, msg: impl Into<String>) -> Error {
-    Error::Run { time: sim_t, step, msg: msg.into() }
+    Error::Run {
+        time: sim_t,
+        step,
+        msg: msg.into(),
+    }
 }
 
 /// argmax of C f(C) on [0, C_max] by sampling then golden section; errors if not unimodal.
@@ -201,7 +205,8 @@ fn settling_peak(law: &dyn crate::closures::settling::SettlingLaw, cmax: f64) ->
     let g: Vec<f64> = cs.iter().zip(&f).map(|(c, f)| c * f).collect();
     let imax = (0..n).max_by(|&a, &b| g[a].total_cmp(&g[b])).unwrap_or(0);
     let tol = 1e-12 * g[imax].max(1e-300);
-    let unimodal = (1..=imax).all(|i| g[i] >= g[i - 1] - tol) && (imax + 1..n).all(|i| g[i] <= g[i - 1] + tol);
+    let unimodal =
+        (1..=imax).all(|i| g[i] >= g[i - 1] - tol) && (imax + 1..n).all(|i| g[i] <= g[i - 1] + tol);
     if !unimodal {
         return Err(Error::Scene("settling: the hindered flux C f(C) must rise then fall on [0, C_max] (the Godunov flux assumes it)".into()));
     }
@@ -223,8 +228,16 @@ impl<'s> Simulation<'s> {
     /// Sets up a run of `scene`: mesh, static fields, the solver (symbolic analysis once).
     pub fn new(scene: &'s Scene) -> Result<Self> {
         let sc = scene;
-        let grid = Grid::new(sc.grid.nx, sc.grid.ny, sc.channel.height / sc.channel.length);
-        let wctx = WidthContext { length: sc.channel.length, height: sc.channel.height, width_scale: sc.channel.width_scale };
+        let grid = Grid::new(
+            sc.grid.nx,
+            sc.grid.ny,
+            sc.channel.height / sc.channel.length,
+        );
+        let wctx = WidthContext {
+            length: sc.channel.length,
+            height: sc.channel.height,
+            width_scale: sc.channel.width_scale,
+        };
         let eval_w = |(x, y): (Vec<f64>, Vec<f64>)| {
             let mut w = vec![0.0; x.len()];
             sc.channel.width.evaluate(&wctx, &x, &y, 0.0, &mut w);
@@ -233,8 +246,15 @@ impl<'s> Simulation<'s> {
         let w = eval_w(grid.cell_centres());
         let wx = eval_w(grid.xface_centres());
         let wy = eval_w(grid.yface_centres());
-        if let Some(bad) = w.iter().chain(&wx).chain(&wy).find(|v| !(v.is_finite() && **v > 0.0)) {
-            return Err(Error::Scene(format!("channel.width: the aperture must be finite and > 0 everywhere, got {bad}")));
+        if let Some(bad) = w
+            .iter()
+            .chain(&wx)
+            .chain(&wy)
+            .find(|v| !(v.is_finite() && **v > 0.0))
+        {
+            return Err(Error::Scene(format!(
+                "channel.width: the aperture must be finite and > 0 everywhere, got {bad}"
+            )));
         }
         let (mu, rho) = (sc.fluid.viscosity, sc.fluid.density);
         let (l, h_si, w0) = (sc.channel.length, sc.channel.height, sc.channel.width_scale);
@@ -242,13 +262,19 @@ impl<'s> Simulation<'s> {
         let u_in_si = match (sc.injection.velocity, sc.injection.flux) {
             (Some(v), _) => v,
             (None, Some(q)) => q / (w0 * l * inlet_sum),
-            (None, None) => return Err(Error::Scene("injection: missing `velocity` or `flux`".into())),
+            (None, None) => {
+                return Err(Error::Scene(
+                    "injection: missing `velocity` or `flux`".into(),
+                ));
+            }
         };
-        let u = sc.numerics.velocity_scale.unwrap_or(match (sc.injection.velocity, sc.injection.flux) {
-            (Some(v), _) => v,
-            (None, Some(q)) => q / (h_si * w0),
-            _ => u_in_si,
-        });
+        let u = sc.numerics.velocity_scale.unwrap_or(
+            match (sc.injection.velocity, sc.injection.flux) {
+                (Some(v), _) => v,
+                (None, Some(q)) => q / (h_si * w0),
+                _ => u_in_si,
+            },
+        );
         let g = sc.numerics.gravity;
         let zeta = sc.particles.density / rho;
         let sctx = SettlingContext {
@@ -258,7 +284,11 @@ impl<'s> Simulation<'s> {
             fluid_viscosity: mu,
             gravity: g,
         };
-        let vst = if sc.settling.is_none() { 0.0 } else { sc.settling.terminal_velocity(&sctx) / u };
+        let vst = if sc.settling.is_none() {
+            0.0
+        } else {
+            sc.settling.terminal_velocity(&sctx) / u
+        };
         let scales = Scales {
             length: l,
             height: h_si,
@@ -273,20 +303,37 @@ impl<'s> Simulation<'s> {
             inlet_velocity_si: u_in_si,
         };
         let n = grid.cells();
-        let inlet: Vec<f64> = (0..grid.ny).map(|j| scales.inlet_velocity * wx[grid.xface(0, j)] * grid.dy).collect();
+        let inlet: Vec<f64> = (0..grid.ny)
+            .map(|j| scales.inlet_velocity * wx[grid.xface(0, j)] * grid.dy)
+            .collect();
         let cmax = sc.particles.max_concentration;
         let cap: Vec<f64> = w.iter().map(|w| w * cmax).collect();
-        let settle_coef = if vst != 0.0 { wy.iter().map(|w| vst * w * grid.dx).collect() } else { Vec::new() };
-        let cstar = if vst != 0.0 { settling_peak(sc.settling.as_ref(), cmax)? } else { 0.0 };
+        let settle_coef = if vst != 0.0 {
+            wy.iter().map(|w| vst * w * grid.dx).collect()
+        } else {
+            Vec::new()
+        };
+        let cstar = if vst != 0.0 {
+            settling_peak(sc.settling.as_ref(), cmax)?
+        } else {
+            0.0
+        };
         let matrix = CsrMatrix::from_rows(&grid.five_point_rows());
         let solver = sc
             .linear_solver
             .build(&matrix)
-            .map_err(|msg| Error::Solver { solver: sc.linear_solver.label(), msg })?;
+            .map_err(|msg| Error::Solver {
+                solver: sc.linear_solver.label(),
+                msg,
+            })?;
         let gravity_on = zeta != 1.0 && g > 0.0;
         let bridging_dep = sc.bridging.dependence();
         let nf = grid.xfaces() + grid.yfaces();
-        let flow_faces = if bridging_dep == Dependence::Flow { nf } else { 0 };
+        let flow_faces = if bridging_dep == Dependence::Flow {
+            nf
+        } else {
+            0
+        };
         let mut sim = Simulation {
             scene: sc,
             transport: Transport::new(&grid),
@@ -312,7 +359,11 @@ impl<'s> Simulation<'s> {
             mob: vec![0.0; n],
             rho: if gravity_on { vec![1.0; n] } else { Vec::new() },
             inlet,
-            source: if sc.channel.width.is_static() && sc.leakoff.is_none() { Vec::new() } else { vec![0.0; n] },
+            source: if sc.channel.width.is_static() && sc.leakoff.is_none() {
+                Vec::new()
+            } else {
+                vec![0.0; n]
+            },
             settle_coef,
             cstar,
             rhs: vec![0.0; n],
@@ -321,15 +372,34 @@ impl<'s> Simulation<'s> {
             m1: vec![0.0; n],
             c1: vec![0.0; n],
             m2: vec![0.0; n],
-            face_w: if bridging_dep >= Dependence::Width { wx.iter().chain(&wy).map(|w| w * w0).collect() } else { Vec::new() },
+            face_w: if bridging_dep >= Dependence::Width {
+                wx.iter().chain(&wy).map(|w| w * w0).collect()
+            } else {
+                Vec::new()
+            },
             face_c: vec![0.0; flow_faces],
             face_v: vec![0.0; flow_faces],
-            face_b: vec![1.0; if bridging_dep >= Dependence::Width { nf } else { 0 }],
+            face_b: vec![
+                1.0;
+                if bridging_dep >= Dependence::Width {
+                    nf
+                } else {
+                    0
+                }
+            ],
             gravity_on,
             bridging_dep,
             dt_last: 1e-4 * sc.end_time() / (l / u),
-            exposure: if sc.leakoff.is_none() { Vec::new() } else { vec![0.0; n] },
-            leak: if sc.leakoff.is_none() { Vec::new() } else { vec![0.0; n] },
+            exposure: if sc.leakoff.is_none() {
+                Vec::new()
+            } else {
+                vec![0.0; n]
+            },
+            leak: if sc.leakoff.is_none() {
+                Vec::new()
+            } else {
+                vec![0.0; n]
+            },
             grid,
             scales,
             w,
@@ -345,8 +415,14 @@ impl<'s> Simulation<'s> {
     /// Sets an initial concentration field (C per cell), e.g. for tests.
     pub fn set_concentration(&mut self, c: &[f64]) -> Result<()> {
         let cmax = self.scene.particles.max_concentration;
-        if c.len() != self.c.len() || c.iter().any(|v| !(v.is_finite() && *v >= 0.0 && *v <= cmax)) {
-            return Err(Error::Scene(format!("initial concentration: expected {} values in [0, C_max]", self.c.len())));
+        if c.len() != self.c.len()
+            || c.iter()
+                .any(|v| !(v.is_finite() && *v >= 0.0 && *v <= cmax))
+        {
+            return Err(Error::Scene(format!(
+                "initial concentration: expected {} values in [0, C_max]",
+                self.c.len()
+            )));
         }
         self.c.copy_from_slice(c);
         for k in 0..c.len() {
@@ -380,13 +456,23 @@ impl<'s> Simulation<'s> {
     /// rows averaged when ny is even).
     pub fn pressure_drop(&self) -> f64 {
         let ny = self.grid.ny;
-        let rows: Vec<usize> = if ny % 2 == 0 { vec![ny / 2 - 1, ny / 2] } else { vec![ny / 2] };
-        rows.iter().map(|&j| self.p_in[j] - self.p_out[j]).sum::<f64>() / rows.len() as f64
+        let rows: Vec<usize> = if ny % 2 == 0 {
+            vec![ny / 2 - 1, ny / 2]
+        } else {
+            vec![ny / 2]
+        };
+        rows.iter()
+            .map(|&j| self.p_in[j] - self.p_out[j])
+            .sum::<f64>()
+            / rows.len() as f64
     }
 
     /// Largest |face flux| over all faces.
     pub fn max_face_flux(&self) -> f64 {
-        self.qx.iter().chain(&self.qy).fold(0.0, |a, q| a.max(q.abs()))
+        self.qx
+            .iter()
+            .chain(&self.qy)
+            .fold(0.0, |a, q| a.max(q.abs()))
     }
 
     fn update_bridging(&mut self) {
@@ -412,13 +498,22 @@ impl<'s> Simulation<'s> {
                 for i in 0..nx {
                     let f = g.yface(i, j);
                     let q = self.qy[f];
-                    let k = if j == 0 || (q < 0.0 && j < ny) { g.cell(i, j.min(ny - 1)) } else { g.cell(i, j - 1) };
+                    let k = if j == 0 || (q < 0.0 && j < ny) {
+                        g.cell(i, j.min(ny - 1))
+                    } else {
+                        g.cell(i, j - 1)
+                    };
                     self.face_c[nxf + f] = self.c[k];
                     self.face_v[nxf + f] = u * q.abs() / (self.wy[f] * g.dx);
                 }
             }
         }
-        let fs = FaceState { width: &self.face_w, concentration: &self.face_c, speed: &self.face_v, diameter: self.scene.particles.diameter };
+        let fs = FaceState {
+            width: &self.face_w,
+            concentration: &self.face_c,
+            speed: &self.face_v,
+            diameter: self.scene.particles.diameter,
+        };
         self.scene.bridging.mobility(&fs, &mut self.face_b);
         self.bx.copy_from_slice(&self.face_b[..nxf]);
         self.by.copy_from_slice(&self.face_b[nxf..]);
@@ -433,9 +528,17 @@ impl<'s> Simulation<'s> {
             diameter: sc.particles.diameter,
             width_scale: sc.channel.width_scale,
         };
-        sc.packing.mobility(&pctx, sc.rheology.as_ref(), &self.w, &self.c, &mut self.mob);
+        sc.packing
+            .mobility(&pctx, sc.rheology.as_ref(), &self.w, &self.c, &mut self.mob);
         if let Some(bad) = self.mob.iter().position(|m| !(m.is_finite() && *m > 0.0)) {
-            return Err(run_err(self.time, self.step, format!("cell {bad}: mobility {} is not finite and > 0 (C = {})", self.mob[bad], self.c[bad])));
+            return Err(run_err(
+                self.time,
+                self.step,
+                format!(
+                    "cell {bad}: mobility {} is not finite and > 0 (C = {})",
+                    self.mob[bad], self.c[bad]
+                ),
+            ));
         }
         if self.gravity_on {
             let z = self.scales.density_ratio - 1.0;
@@ -447,7 +550,8 @@ impl<'s> Simulation<'s> {
             // Carter's 1/sqrt(t) is integrable: evaluate it half a step ahead.
             let t_si = (self.time + 0.5 * self.dt_last) * self.scales.time;
             sc.leakoff.velocity(t_si, &self.exposure, &mut self.leak);
-            let k = self.scales.length / (self.scales.width_scale * self.scales.velocity) * self.grid.area();
+            let k = self.scales.length / (self.scales.width_scale * self.scales.velocity)
+                * self.grid.area();
             for (s, v) in self.source.iter_mut().zip(&self.leak) {
                 *s = -2.0 * v * k;
             }
@@ -460,16 +564,34 @@ impl<'s> Simulation<'s> {
             inlet: &self.inlet,
             source: (!self.source.is_empty()).then_some(&self.source[..]),
         };
-        pressure::assemble(&inp, &mut self.matrix, &mut self.rhs, &mut self.p_out, &mut self.p_h);
+        pressure::assemble(
+            &inp,
+            &mut self.matrix,
+            &mut self.rhs,
+            &mut self.p_out,
+            &mut self.p_h,
+        );
         self.times.assembly += t0.elapsed().as_secs_f64();
         let label = || sc.linear_solver.label();
-        self.solver.setup(&self.matrix).map_err(|msg| Error::Solver { solver: label(), msg })?;
+        self.solver
+            .setup(&self.matrix)
+            .map_err(|msg| Error::Solver {
+                solver: label(),
+                msg,
+            })?;
         let stats = self
             .solver
             .solve(&self.matrix, &self.rhs, &mut self.p_dev)
-            .map_err(|msg| Error::Solver { solver: label(), msg })?;
+            .map_err(|msg| Error::Solver {
+                solver: label(),
+                msg,
+            })?;
         if !stats.relative_residual.is_finite() || self.p_dev.iter().any(|p| !p.is_finite()) {
-            return Err(run_err(self.time, self.step, "the pressure solve produced non-finite values"));
+            return Err(run_err(
+                self.time,
+                self.step,
+                "the pressure solve produced non-finite values",
+            ));
         }
         self.times.solver_setup += stats.setup_s;
         self.times.solve += stats.solve_s;
@@ -484,7 +606,15 @@ impl<'s> Simulation<'s> {
             inlet: &self.inlet,
             source: None,
         };
-        pressure::face_fluxes(&inp, &self.p_dev, &self.p_h, &mut self.p, &mut self.qx, &mut self.qy, &mut self.p_in);
+        pressure::face_fluxes(
+            &inp,
+            &self.p_dev,
+            &self.p_h,
+            &mut self.p,
+            &mut self.qx,
+            &mut self.qy,
+            &mut self.p_in,
+        );
         self.times.assembly += t1.elapsed().as_secs_f64();
         Ok(stats)
     }
@@ -502,7 +632,8 @@ impl<'s> Simulation<'s> {
                 let mut s = self.bx[fl] * self.qx[fl].abs() + self.bx[fr] * self.qx[fr].abs();
                 s += self.by[fb] * self.qy[fb].abs() + self.by[ft] * self.qy[ft].abs();
                 if settle {
-                    s += self.by[fb] * self.settle_coef[fb].abs() + self.by[ft] * self.settle_coef[ft].abs();
+                    s += self.by[fb] * self.settle_coef[fb].abs()
+                        + self.by[ft] * self.settle_coef[ft].abs();
                 }
                 if s > 0.0 {
                     dt = dt.min(g.area() * self.w[g.cell(i, j)] / (2.0 * s));
@@ -522,21 +653,39 @@ impl<'s> Simulation<'s> {
         }
         let dt = self.stable_dt().min(dt_max);
         if !(dt.is_finite() && dt > 0.0) {
-            return Err(run_err(self.time, self.step, format!("time step {dt} is not finite and > 0")));
+            return Err(run_err(
+                self.time,
+                self.step,
+                format!("time step {dt} is not finite and > 0"),
+            ));
         }
-        let c_in = if self.time * self.scales.time < self.scene.injection.duration { self.scene.injection.concentration } else { 0.0 };
+        let c_in = if self.time * self.scales.time < self.scene.injection.duration {
+            self.scene.injection.concentration
+        } else {
+            0.0
+        };
         self.advance(dt, c_in)?;
         self.times.transport += t0.elapsed().as_secs_f64();
         self.time += dt;
         self.step += 1;
         self.dt_last = dt;
-        Ok(StepInfo { step: self.step, time: self.time, dt, pressure_drop: dp, solve: stats })
+        Ok(StepInfo {
+            step: self.step,
+            time: self.time,
+            dt,
+            pressure_drop: dp,
+            solve: stats,
+        })
     }
 
     fn advance(&mut self, dt: f64, c_in: f64) -> Result<()> {
         let sc = self.scene;
         let bridged = self.bridging_dep != Dependence::Never;
-        let settling = (!self.settle_coef.is_empty()).then(|| Settling { coef: &self.settle_coef, cstar: self.cstar, law: sc.settling.as_ref() });
+        let settling = (!self.settle_coef.is_empty()).then(|| Settling {
+            coef: &self.settle_coef,
+            cstar: self.cstar,
+            law: sc.settling.as_ref(),
+        });
         let inp = StageInputs {
             grid: &self.grid,
             limiter: sc.numerics.limiter,
@@ -553,14 +702,16 @@ impl<'s> Simulation<'s> {
         tr.limited = 0;
         // Stage 1: m1 = m + dt L(C).
         tr.fluxes(&inp, &self.c);
-        tr.limit_packing(&self.grid, &self.m, &self.cap, dt).map_err(err)?;
+        tr.limit_packing(&self.grid, &self.m, &self.cap, dt)
+            .map_err(err)?;
         let (in1, out1) = tr.apply(&self.grid, &self.m, &self.cap, dt, &mut self.m1);
         for k in 0..self.m1.len() {
             self.c1[k] = self.m1[k] / self.w[k];
         }
         // Stage 2: m = (m + (m1 + dt L(C1))) / 2.
         tr.fluxes(&inp, &self.c1);
-        tr.limit_packing(&self.grid, &self.m1, &self.cap, dt).map_err(|m| run_err(self.time, self.step, m))?;
+        tr.limit_packing(&self.grid, &self.m1, &self.cap, dt)
+            .map_err(|m| run_err(self.time, self.step, m))?;
         let (in2, out2) = tr.apply(&self.grid, &self.m1, &self.cap, dt, &mut self.m2);
         self.limited_fluxes += tr.limited;
         let cmax = sc.particles.max_concentration;
@@ -572,7 +723,11 @@ impl<'s> Simulation<'s> {
         self.mass.outflow += 0.5 * dt * (out1 + out2);
         self.mass.stored = self.stored();
         if let Some(k) = self.c.iter().position(|c| !c.is_finite()) {
-            return Err(run_err(self.time, self.step, format!("non-finite concentration in cell {k}")));
+            return Err(run_err(
+                self.time,
+                self.step,
+                format!("non-finite concentration in cell {k}"),
+            ));
         }
         Ok(())
     }
@@ -583,10 +738,21 @@ impl<'s> Simulation<'s> {
         let t_inj = self.scene.injection.duration / self.scales.time;
         while self.time < t_end * (1.0 - 1e-12) {
             if self.step >= self.scene.numerics.max_steps {
-                return Err(run_err(self.time, self.step, format!("numerics.max_steps = {} reached", self.scene.numerics.max_steps)));
+                return Err(run_err(
+                    self.time,
+                    self.step,
+                    format!(
+                        "numerics.max_steps = {} reached",
+                        self.scene.numerics.max_steps
+                    ),
+                ));
             }
             // Land exactly on the end of injection and the end of the run.
-            let target = if self.time < t_inj * (1.0 - 1e-12) { t_inj.min(t_end) } else { t_end };
+            let target = if self.time < t_inj * (1.0 - 1e-12) {
+                t_inj.min(t_end)
+            } else {
+                t_end
+            };
             let info = self.step(target - self.time)?;
             obs.on_step(self, &info)?;
         }
@@ -604,7 +770,10 @@ impl<'s> Simulation<'s> {
         let mut n = 0usize;
         for j in 0..g.ny {
             for i in 0..g.nx {
-                let b = self.bx[g.xface(i, j)].min(self.bx[g.xface(i + 1, j)]).min(self.by[g.yface(i, j)]).min(self.by[g.yface(i, j + 1)]);
+                let b = self.bx[g.xface(i, j)]
+                    .min(self.bx[g.xface(i + 1, j)])
+                    .min(self.by[g.yface(i, j)])
+                    .min(self.by[g.yface(i, j + 1)]);
                 if b < 0.5 {
                     n += 1;
                 }

@@ -22,6 +22,6 @@ pub mod registry;
 pub mod run;
 pub mod scene;
 
+pub use error::{Error, ParamError};
 /// Re-exported so that plugin crates can register closures without naming `inventory` versions.
 pub use inventory;
-pub use error::{Error, ParamError};

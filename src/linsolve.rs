@@ -8,8 +8,12 @@ use std::time::Instant;
 use crate::ParamError;
 
 mod cholesky;
+mod krylov;
+mod precond;
 
 pub use cholesky::{Cholesky, Lu};
+pub use krylov::{BiCgStab, Cg, Gmres};
+pub use precond::{Ic0, Jacobi, LaggedCholesky, NoPreconditioner, Ssor};
 
 /// Symmetric sparse matrix in compressed rows (full storage, sorted columns). Since it is
 /// symmetric the same arrays are its compressed columns, which is how faer sees it.
@@ -45,7 +49,13 @@ impl CsrMatrix {
             row_ptr.push(col_idx.len());
         }
         let nnz = col_idx.len();
-        Self { n, row_ptr, col_idx, vals: vec![0.0; nnz], diag }
+        Self {
+            n,
+            row_ptr,
+            col_idx,
+            vals: vec![0.0; nnz],
+            diag,
+        }
     }
 
     /// y = A x.
@@ -70,12 +80,22 @@ impl CsrMatrix {
             r2 += s * s;
             b2 += b[i] * b[i];
         }
-        if b2 > 0.0 { (r2 / b2).sqrt() } else { r2.sqrt() }
+        if b2 > 0.0 {
+            (r2 / b2).sqrt()
+        } else {
+            r2.sqrt()
+        }
     }
 
     /// The faer view of the matrix (as compressed columns, valid because it is symmetric).
     pub fn as_faer(&self) -> Result<faer::sparse::SparseColMatRef<'_, usize, f64>, String> {
-        let sym = faer::sparse::SymbolicSparseColMatRef::new_checked(self.n, self.n, &self.row_ptr, None, &self.col_idx);
+        let sym = faer::sparse::SymbolicSparseColMatRef::new_checked(
+            self.n,
+            self.n,
+            &self.row_ptr,
+            None,
+            &self.col_idx,
+        );
         Ok(faer::sparse::SparseColMatRef::new(sym, &self.vals))
     }
 }
@@ -137,7 +157,9 @@ pub trait Preconditioner: Send {
     /// Takes new matrix values.
     fn setup(&mut self, a: &CsrMatrix) -> Result<(), String>;
     /// z = M^{-1} r.
-    fn apply(&self, r: &[f64], z: &mut [f64]);
+    fn apply(&mut self, r: &[f64], z: &mut [f64]);
+    /// Told the iteration count of each solve (lagged preconditioners refresh on it).
+    fn feedback(&mut self, _iterations: usize) {}
 }
 
 /// Serialisable preconditioner choice (`[linear_solver.preconditioner] type = "..."`).

@@ -13,14 +13,38 @@ use crate::scene::Scene;
 
 /// The eight paper scenes: (name, TOML text).
 pub const SCENES: [(&str, &str); 8] = [
-    ("linear-neutral-standard", include_str!("../examples/scenes/linear-neutral-standard.toml")),
-    ("linear-neutral-dynamic", include_str!("../examples/scenes/linear-neutral-dynamic.toml")),
-    ("linear-sand-standard", include_str!("../examples/scenes/linear-sand-standard.toml")),
-    ("linear-sand-dynamic", include_str!("../examples/scenes/linear-sand-dynamic.toml")),
-    ("elliptic-neutral-standard", include_str!("../examples/scenes/elliptic-neutral-standard.toml")),
-    ("elliptic-neutral-dynamic", include_str!("../examples/scenes/elliptic-neutral-dynamic.toml")),
-    ("elliptic-sand-standard", include_str!("../examples/scenes/elliptic-sand-standard.toml")),
-    ("elliptic-sand-dynamic", include_str!("../examples/scenes/elliptic-sand-dynamic.toml")),
+    (
+        "linear-neutral-standard",
+        include_str!("../examples/scenes/linear-neutral-standard.toml"),
+    ),
+    (
+        "linear-neutral-dynamic",
+        include_str!("../examples/scenes/linear-neutral-dynamic.toml"),
+    ),
+    (
+        "linear-sand-standard",
+        include_str!("../examples/scenes/linear-sand-standard.toml"),
+    ),
+    (
+        "linear-sand-dynamic",
+        include_str!("../examples/scenes/linear-sand-dynamic.toml"),
+    ),
+    (
+        "elliptic-neutral-standard",
+        include_str!("../examples/scenes/elliptic-neutral-standard.toml"),
+    ),
+    (
+        "elliptic-neutral-dynamic",
+        include_str!("../examples/scenes/elliptic-neutral-dynamic.toml"),
+    ),
+    (
+        "elliptic-sand-standard",
+        include_str!("../examples/scenes/elliptic-sand-standard.toml"),
+    ),
+    (
+        "elliptic-sand-dynamic",
+        include_str!("../examples/scenes/elliptic-sand-dynamic.toml"),
+    ),
 ];
 
 /// The paper's Table 1 as data (`examples/scenes/table1.toml`).
@@ -47,7 +71,9 @@ pub fn table1() -> Vec<Table1Row> {
     struct T {
         row: Vec<Table1Row>,
     }
-    toml::from_str::<T>(TABLE1).map(|t| t.row).unwrap_or_default()
+    toml::from_str::<T>(TABLE1)
+        .map(|t| t.row)
+        .unwrap_or_default()
 }
 
 /// One scene's result.
@@ -78,17 +104,31 @@ pub fn scene(name: &str, sets: &[String]) -> Result<Scene> {
 
 /// Runs the eight scenes at nx x ny (with extra overrides), writes each run into `out/NAME/`, and
 /// returns the results plus the printed comparison table.
-pub fn compare(nx: usize, ny: usize, sets: &[String], out: &Path, progress: bool) -> Result<(Vec<PaperResult>, String)> {
+pub fn compare(
+    nx: usize,
+    ny: usize,
+    sets: &[String],
+    out: &Path,
+    progress: bool,
+) -> Result<(Vec<PaperResult>, String)> {
     let mut results = Vec::new();
     for (name, _) in SCENES {
         let mut all = vec![format!("grid.nx={nx}"), format!("grid.ny={ny}")];
         all.extend_from_slice(sets);
         let sc = scene(name, &all)?;
-        let opts = RunOptions { out: Some(out.join(name)), progress, label: name.to_string() };
+        let opts = RunOptions {
+            out: Some(out.join(name)),
+            progress,
+            label: name.to_string(),
+        };
         let s = run_scene(&sc, &opts)?;
         eprintln!(
             "{name:>28}: dp = {:>12.4} ({:.3e} Pa), {} steps, {:.1} s, mass error {:.1e}",
-            s.pressure_drop.dimensionless, s.pressure_drop.pa, s.steps, s.wall_time_s, s.mass_balance.relative_error
+            s.pressure_drop.dimensionless,
+            s.pressure_drop.pa,
+            s.steps,
+            s.wall_time_s,
+            s.mass_balance.relative_error
         );
         results.push(PaperResult {
             name: name.to_string(),
@@ -108,10 +148,22 @@ pub fn compare(nx: usize, ny: usize, sets: &[String], out: &Path, progress: bool
 /// Table 1 side by side with our values.
 pub fn format_table(results: &[PaperResult], nx: usize, ny: usize) -> String {
     let mut s = String::new();
-    let _ = writeln!(s, "Table 1 (dimensionless centre-line pressure drop at the end of injection), grid {nx} x {ny}");
-    let _ = writeln!(s, "| channel | particles | t_inj [min] | standard: paper | standard: proppant | dynamic: paper | dynamic: proppant |");
+    let _ = writeln!(
+        s,
+        "Table 1 (dimensionless centre-line pressure drop at the end of injection), grid {nx} x {ny}"
+    );
+    let _ = writeln!(
+        s,
+        "| channel | particles | t_inj [min] | standard: paper | standard: proppant | dynamic: paper | dynamic: proppant |"
+    );
     let _ = writeln!(s, "|---|---|---|---|---|---|---|");
-    let find = |n: String| results.iter().find(|r| r.name == n).map(|r| format!("{:.2}", r.pressure_drop)).unwrap_or_else(|| "-".into());
+    let find = |n: String| {
+        results
+            .iter()
+            .find(|r| r.name == n)
+            .map(|r| format!("{:.2}", r.pressure_drop))
+            .unwrap_or_else(|| "-".into())
+    };
     for row in table1() {
         let _ = writeln!(
             s,
@@ -125,10 +177,17 @@ pub fn format_table(results: &[PaperResult], nx: usize, ny: usize) -> String {
             find(format!("{}-{}-dynamic", row.channel, row.particles)),
         );
     }
-    let _ = writeln!(s, "\n| scene | steps | wall [s] | solver [s] | mass error |");
+    let _ = writeln!(
+        s,
+        "\n| scene | steps | wall [s] | solver [s] | mass error |"
+    );
     let _ = writeln!(s, "|---|---|---|---|---|");
     for r in results {
-        let _ = writeln!(s, "| {} | {} | {:.2} | {:.2} | {:.1e} |", r.name, r.steps, r.wall_s, r.solve_s, r.mass_error);
+        let _ = writeln!(
+            s,
+            "| {} | {} | {:.2} | {:.2} | {:.1e} |",
+            r.name, r.steps, r.wall_s, r.solve_s, r.mass_error
+        );
     }
     s
 }

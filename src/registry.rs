@@ -75,7 +75,9 @@ impl Kind {
         where
             Box<T>: serde::de::DeserializeOwned + Serialize,
         {
-            let b: Box<T> = table.try_into().map_err(|e: toml::de::Error| e.message().to_string())?;
+            let b: Box<T> = table
+                .try_into()
+                .map_err(|e: toml::de::Error| e.message().to_string())?;
             to_table(&b)
         }
         match self {
@@ -157,7 +159,10 @@ fn edit_distance(a: &str, b: &str) -> usize {
 }
 
 /// The closest of `candidates` to `word`, if it is close enough to be a typo.
-pub fn did_you_mean<'a>(word: &str, candidates: impl IntoIterator<Item = &'a str>) -> Option<&'a str> {
+pub fn did_you_mean<'a>(
+    word: &str,
+    candidates: impl IntoIterator<Item = &'a str>,
+) -> Option<&'a str> {
     candidates
         .into_iter()
         .map(|c| (edit_distance(word, c), c))

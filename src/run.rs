@@ -51,13 +51,22 @@ impl Observer for Recorder {
             s.solve.setup_s + s.solve.solve_s,
         );
         if !s.pressure_drop.is_finite() {
-            return Err(Error::Run { time: s.time, step: s.step, msg: "the pressure drop is not finite".into() });
+            return Err(Error::Run {
+                time: s.time,
+                step: s.step,
+                msg: "the pressure drop is not finite".into(),
+            });
         }
         if let Some(bar) = &self.bar
             && (s.step % 16 == 0 || s.time >= self.t_end)
         {
             bar.set_position((1000.0 * s.time / self.t_end).round() as u64);
-            bar.set_message(format!("step {} dt {:.2e} s, dp {:.4}", s.step, s.dt * sim.scales.time, s.pressure_drop));
+            bar.set_message(format!(
+                "step {} dt {:.2e} s, dp {:.4}",
+                s.step,
+                s.dt * sim.scales.time,
+                s.pressure_drop
+            ));
         }
         if self.vtk_every > 0
             && s.step % self.vtk_every == 0
@@ -74,11 +83,21 @@ impl Observer for Recorder {
 const CSV_HEADER: &str = "t_s,dt_s,pressure_drop,injected,stored,outflow,mass_error,solver_residual,solver_iterations,solver_s\n";
 
 /// Writes the final outputs of `sim` into `dir`.
-pub fn write_outputs(sim: &Simulation<'_>, summary: &Summary, dir: &Path, series: &str, snapshots: &[(f64, String)]) -> Result<()> {
+pub fn write_outputs(
+    sim: &Simulation<'_>,
+    summary: &Summary,
+    dir: &Path,
+    series: &str,
+    snapshots: &[(f64, String)],
+) -> Result<()> {
     output::ensure_dir(dir)?;
-    let json = serde_json::to_string_pretty(summary).map_err(|e| Error::io(dir, std::io::Error::other(e)))?;
+    let json = serde_json::to_string_pretty(summary)
+        .map_err(|e| Error::io(dir, std::io::Error::other(e)))?;
     output::write_atomic(&dir.join("summary.json"), json.as_bytes())?;
-    output::write_atomic(&dir.join("scene.resolved.toml"), sim.scene.resolved_toml()?.as_bytes())?;
+    output::write_atomic(
+        &dir.join("scene.resolved.toml"),
+        sim.scene.resolved_toml()?.as_bytes(),
+    )?;
     output::write_atomic(&dir.join("timeseries.csv"), series.as_bytes())?;
     vtk::write_vti(sim, &dir.join("fields.vti"))?;
     if !snapshots.is_empty() {
@@ -91,7 +110,11 @@ pub fn write_outputs(sim: &Simulation<'_>, summary: &Summary, dir: &Path, series
         let map = plot::FieldMap {
             title: format!(
                 "{}: C at t = {:.1} min, dp = {:.2} ({:.3e} Pa)",
-                if sim.scene.name.is_empty() { "scene" } else { &sim.scene.name },
+                if sim.scene.name.is_empty() {
+                    "scene"
+                } else {
+                    &sim.scene.name
+                },
                 sim.time * sc.time / 60.0,
                 summary.pressure_drop.dimensionless,
                 summary.pressure_drop.pa
@@ -115,9 +138,11 @@ pub fn run_scene(scene: &Scene, opts: &RunOptions) -> Result<Summary> {
     let bar = opts.progress.then(|| {
         let b = ProgressBar::new(1000);
         b.set_style(
-            ProgressStyle::with_template("{prefix:>28} [{bar:30}] {percent:>3}% {elapsed_precise} ETA {eta} {msg}")
-                .unwrap_or_else(|_| ProgressStyle::default_bar())
-                .progress_chars("=> "),
+            ProgressStyle::with_template(
+                "{prefix:>28} [{bar:30}] {percent:>3}% {elapsed_precise} ETA {eta} {msg}",
+            )
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
         );
         b.set_prefix(opts.label.clone());
         b

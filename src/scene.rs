@@ -104,7 +104,13 @@ pub enum Limiter {
 
 impl Limiter {
     /// Every limiter.
-    pub const ALL: [Limiter; 5] = [Limiter::Minmod, Limiter::VanLeer, Limiter::Superbee, Limiter::Mc, Limiter::Upwind];
+    pub const ALL: [Limiter; 5] = [
+        Limiter::Minmod,
+        Limiter::VanLeer,
+        Limiter::Superbee,
+        Limiter::Mc,
+        Limiter::Upwind,
+    ];
 
     /// phi(r).
     #[inline]
@@ -156,7 +162,14 @@ pub struct Numerics {
 
 impl Default for Numerics {
     fn default() -> Self {
-        Self { cfl: d_cfl(), limiter: Limiter::Mc, end_time: None, gravity: d_g(), velocity_scale: None, max_steps: d_max_steps() }
+        Self {
+            cfl: d_cfl(),
+            limiter: Limiter::Mc,
+            end_time: None,
+            gravity: d_g(),
+            velocity_scale: None,
+            max_steps: d_max_steps(),
+        }
     }
 }
 
@@ -174,7 +187,10 @@ pub struct OutputSpec {
 
 impl Default for OutputSpec {
     fn default() -> Self {
-        Self { vtk_every: 0, png: true }
+        Self {
+            vtk_every: 0,
+            png: true,
+        }
     }
 }
 
@@ -260,7 +276,10 @@ pub struct Scene {
 }
 
 fn default_fluid() -> Fluid {
-    Fluid { viscosity: d_mu(), density: d_rho() }
+    Fluid {
+        viscosity: d_mu(),
+        density: d_rho(),
+    }
 }
 fn default_bridging() -> Box<dyn BridgingCriterion> {
     Box::new(Kinematic::default())
@@ -306,11 +325,17 @@ fn scene_err(msg: impl Into<String>) -> Error {
 /// Checks that the `type` of a closure table is registered, with a did-you-mean.
 fn check_type(kind: Kind, value: &toml::Value) -> Result<()> {
     let key = kind.scene_key();
-    let t = value.as_table().ok_or_else(|| scene_err(format!("{key}: expected a table with a `type` key")))?;
+    let t = value
+        .as_table()
+        .ok_or_else(|| scene_err(format!("{key}: expected a table with a `type` key")))?;
     match t.get("type") {
         None => Err(scene_err(format!(
             "{key}.type: missing; valid names: {}",
-            registry::of_kind(kind).iter().map(|e| e.name).collect::<Vec<_>>().join(", ")
+            registry::of_kind(kind)
+                .iter()
+                .map(|e| e.name)
+                .collect::<Vec<_>>()
+                .join(", ")
         ))),
         Some(toml::Value::String(name)) => {
             if registry::find(kind, name).is_none() {
@@ -323,7 +348,9 @@ fn check_type(kind: Kind, value: &toml::Value) -> Result<()> {
             }
             Ok(())
         }
-        Some(v) => Err(scene_err(format!("{key}.type: expected a string name, got {v}"))),
+        Some(v) => Err(scene_err(format!(
+            "{key}.type: expected a string name, got {v}"
+        ))),
     }
 }
 
@@ -334,10 +361,16 @@ fn strip_toml_error(e: toml::de::Error) -> String {
 /// Recursively rejects non-finite floats, naming the key.
 fn check_finite(prefix: &str, v: &toml::Value) -> Result<()> {
     match v {
-        toml::Value::Float(x) if !x.is_finite() => Err(scene_err(format!("{prefix}: expected a finite number, got {x}"))),
+        toml::Value::Float(x) if !x.is_finite() => Err(scene_err(format!(
+            "{prefix}: expected a finite number, got {x}"
+        ))),
         toml::Value::Table(t) => {
             for (k, v) in t {
-                let p = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
+                let p = if prefix.is_empty() {
+                    k.clone()
+                } else {
+                    format!("{prefix}.{k}")
+                };
                 check_finite(&p, v)?;
             }
             Ok(())
@@ -360,7 +393,9 @@ impl Scene {
 
     /// Parses scene text, applies `--set` overrides and validates.
     pub fn from_str_with(text: &str, sets: &[String], base_dir: &Path) -> Result<Scene> {
-        let mut table: toml::Table = text.parse().map_err(|e: toml::de::Error| scene_err(e.to_string()))?;
+        let mut table: toml::Table = text
+            .parse()
+            .map_err(|e: toml::de::Error| scene_err(e.to_string()))?;
         for s in sets {
             apply_set(&mut table, s)?;
         }
@@ -373,8 +408,13 @@ impl Scene {
         for key in table.keys() {
             if !SECTIONS.iter().any(|(s, _)| s == key) {
                 let names: Vec<&str> = SECTIONS.iter().map(|(s, _)| *s).collect();
-                let hint = registry::did_you_mean(key, names.iter().copied()).map(|s| format!(" did you mean `{s}`?")).unwrap_or_default();
-                return Err(scene_err(format!("`{key}`: unknown section;{hint} valid sections: {}", names.join(", "))));
+                let hint = registry::did_you_mean(key, names.iter().copied())
+                    .map(|s| format!(" did you mean `{s}`?"))
+                    .unwrap_or_default();
+                return Err(scene_err(format!(
+                    "`{key}`: unknown section;{hint} valid sections: {}",
+                    names.join(", ")
+                )));
             }
         }
         for (s, kind) in SECTIONS {
@@ -394,7 +434,9 @@ impl Scene {
                 }
             }
         }
-        let mut scene: Scene = toml::Value::Table(table).try_into().map_err(|e| scene_err(strip_toml_error(e)))?;
+        let mut scene: Scene = toml::Value::Table(table)
+            .try_into()
+            .map_err(|e| scene_err(strip_toml_error(e)))?;
         scene.base_dir = base_dir.to_path_buf();
         scene.validate()?;
         Ok(scene)
@@ -412,35 +454,65 @@ impl Scene {
         positive("particles.density", self.particles.density)?;
         let cmax = self.particles.max_concentration;
         if !(cmax.is_finite() && cmax > 0.0 && cmax < 1.0) {
-            return Err(ParamError::new("particles.max_concentration", format!("expected a number in (0, 1), got {cmax}")).into());
+            return Err(ParamError::new(
+                "particles.max_concentration",
+                format!("expected a number in (0, 1), got {cmax}"),
+            )
+            .into());
         }
         let inj = &self.injection;
         positive("injection.duration", inj.duration)?;
         let cin = inj.concentration;
         if !(cin.is_finite() && (0.0..cmax).contains(&cin)) {
-            return Err(ParamError::new("injection.concentration", format!("expected 0 <= C_in < C_max = {cmax}, got {cin}")).into());
+            return Err(ParamError::new(
+                "injection.concentration",
+                format!("expected 0 <= C_in < C_max = {cmax}, got {cin}"),
+            )
+            .into());
         }
         match (inj.velocity, inj.flux) {
             (Some(v), None) => positive("injection.velocity", v)?,
             (None, Some(q)) => positive("injection.flux", q)?,
             (Some(_), Some(_)) => {
-                return Err(scene_err("injection: give either `velocity` [m/s] or `flux` [m^3/s], not both"));
+                return Err(scene_err(
+                    "injection: give either `velocity` [m/s] or `flux` [m^3/s], not both",
+                ));
             }
-            (None, None) => return Err(scene_err("injection: missing `velocity` [m/s] or `flux` [m^3/s]")),
+            (None, None) => {
+                return Err(scene_err(
+                    "injection: missing `velocity` [m/s] or `flux` [m^3/s]",
+                ));
+            }
         }
         let g = self.grid;
         if g.nx < 2 {
-            return Err(ParamError::new("grid.nx", format!("expected an integer >= 2, got {}", g.nx)).into());
+            return Err(ParamError::new(
+                "grid.nx",
+                format!("expected an integer >= 2, got {}", g.nx),
+            )
+            .into());
         }
         if g.ny < 2 {
-            return Err(ParamError::new("grid.ny", format!("expected an integer >= 2, got {}", g.ny)).into());
+            return Err(ParamError::new(
+                "grid.ny",
+                format!("expected an integer >= 2, got {}", g.ny),
+            )
+            .into());
         }
         if g.nx.saturating_mul(g.ny) > 20_000_000 {
-            return Err(ParamError::new("grid", format!("nx * ny = {} exceeds 2e7 cells", g.nx.saturating_mul(g.ny))).into());
+            return Err(ParamError::new(
+                "grid",
+                format!("nx * ny = {} exceeds 2e7 cells", g.nx.saturating_mul(g.ny)),
+            )
+            .into());
         }
         let n = &self.numerics;
         if !(n.cfl.is_finite() && n.cfl > 0.0 && n.cfl <= 1.0) {
-            return Err(ParamError::new("numerics.cfl", format!("expected a number in (0, 1], got {}", n.cfl)).into());
+            return Err(ParamError::new(
+                "numerics.cfl",
+                format!("expected a number in (0, 1], got {}", n.cfl),
+            )
+            .into());
         }
         in_range("numerics.gravity", n.gravity, 0.0, 1e3)?;
         if let Some(t) = n.end_time {
@@ -450,16 +522,23 @@ impl Scene {
             positive("numerics.velocity_scale", u)?;
         }
         if n.max_steps == 0 {
-            return Err(ParamError::new("numerics.max_steps", "expected an integer >= 1, got 0").into());
+            return Err(
+                ParamError::new("numerics.max_steps", "expected an integer >= 1, got 0").into(),
+            );
         }
         let base = self.base_dir.clone();
-        self.channel.width.prepare(&base).map_err(|e| e.within("channel.width"))?;
+        self.channel
+            .width
+            .prepare(&base)
+            .map_err(|e| e.within("channel.width"))?;
         self.bridging.prepare().map_err(|e| e.within("bridging"))?;
         self.settling.prepare().map_err(|e| e.within("settling"))?;
         self.rheology.prepare().map_err(|e| e.within("rheology"))?;
         self.packing.prepare().map_err(|e| e.within("packing"))?;
         self.leakoff.prepare().map_err(|e| e.within("leakoff"))?;
-        self.linear_solver.prepare().map_err(|e| e.within("linear_solver"))?;
+        self.linear_solver
+            .prepare()
+            .map_err(|e| e.within("linear_solver"))?;
         Ok(())
     }
 
@@ -476,7 +555,10 @@ impl Scene {
 
 /// Deserialises one section alone, so its error can be prefixed with the section name.
 fn probe_section(name: &str, t: toml::Table) -> std::result::Result<(), String> {
-    let v = t.get(name).cloned().unwrap_or(toml::Value::Table(Default::default()));
+    let v = t
+        .get(name)
+        .cloned()
+        .unwrap_or(toml::Value::Table(Default::default()));
     let r: std::result::Result<(), toml::de::Error> = match name {
         "name" => v.try_into::<String>().map(|_| ()),
         "channel" => v.try_into::<Channel>().map(|_| ()),
@@ -511,15 +593,22 @@ pub fn apply_set(table: &mut toml::Table, set: &str) -> Result<()> {
         return Err(scene_err(format!("--set `{set}`: empty key in `{path}`")));
     }
     let value = match format!("v = {}", raw.trim()).parse::<toml::Table>() {
-        Ok(mut t) => t.remove("v").unwrap_or(toml::Value::String(raw.trim().into())),
+        Ok(mut t) => t
+            .remove("v")
+            .unwrap_or(toml::Value::String(raw.trim().into())),
         Err(_) => toml::Value::String(raw.trim().to_string()),
     };
     let mut cur = table;
     for (i, k) in keys[..keys.len() - 1].iter().enumerate() {
-        let entry = cur.entry(k.to_string()).or_insert_with(|| toml::Value::Table(Default::default()));
-        cur = entry
-            .as_table_mut()
-            .ok_or_else(|| scene_err(format!("--set `{set}`: `{}` is not a table", keys[..=i].join("."))))?;
+        let entry = cur
+            .entry(k.to_string())
+            .or_insert_with(|| toml::Value::Table(Default::default()));
+        cur = entry.as_table_mut().ok_or_else(|| {
+            scene_err(format!(
+                "--set `{set}`: `{}` is not a table",
+                keys[..=i].join(".")
+            ))
+        })?;
     }
     let last = keys[keys.len() - 1];
     if last == "type" && cur.get("type") != Some(&value) {

@@ -14,7 +14,15 @@ fn list_prints_every_kind_and_plugins() {
     for k in proppant::registry::Kind::ALL {
         assert!(out.contains(k.name()), "{out}");
     }
-    for n in ["kinematic", "velocity_window", "allen_newton", "keck", "mooney", "kozeny_carman", "cholesky"] {
+    for n in [
+        "kinematic",
+        "velocity_window",
+        "allen_newton",
+        "keck",
+        "mooney",
+        "kozeny_carman",
+        "cholesky",
+    ] {
         assert!(out.contains(n), "list lacks {n}");
     }
 }
@@ -29,8 +37,18 @@ fn list_json_is_valid() {
     assert_eq!(k["parameters"][0]["default"], 2.5);
     let out = cli(&["list", "bridging", "--json"]).unwrap();
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
-    assert!(v.as_array().unwrap().iter().all(|e| e["kind"] == "bridging"));
-    assert!(cli(&["list", "bridgin"]).unwrap_err().to_string().contains("valid kinds"));
+    assert!(
+        v.as_array()
+            .unwrap()
+            .iter()
+            .all(|e| e["kind"] == "bridging")
+    );
+    assert!(
+        cli(&["list", "bridgin"])
+            .unwrap_err()
+            .to_string()
+            .contains("valid kinds")
+    );
 }
 
 #[test]
@@ -42,10 +60,28 @@ fn check_accepts_paper_scenes_and_the_template_plugin_scene() {
         assert!(out.contains("valid"));
     }
     let p = root.join("tests/scenes/template.toml");
-    let out = cli(&["check", p.to_str().unwrap(), "--set", "rheology.intrinsic_viscosity=3.0"]).unwrap();
-    assert!(out.contains("type = \"mooney\"") && out.contains("intrinsic_viscosity = 3.0"), "{out}");
-    let e = cli(&["check", p.to_str().unwrap(), "--set", "rheology.intrinsic_viscosity=-1"]).unwrap_err();
-    assert!(e.to_string().contains("rheology.intrinsic_viscosity"), "{e}");
+    let out = cli(&[
+        "check",
+        p.to_str().unwrap(),
+        "--set",
+        "rheology.intrinsic_viscosity=3.0",
+    ])
+    .unwrap();
+    assert!(
+        out.contains("type = \"mooney\"") && out.contains("intrinsic_viscosity = 3.0"),
+        "{out}"
+    );
+    let e = cli(&[
+        "check",
+        p.to_str().unwrap(),
+        "--set",
+        "rheology.intrinsic_viscosity=-1",
+    ])
+    .unwrap_err();
+    assert!(
+        e.to_string().contains("rheology.intrinsic_viscosity"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -53,21 +89,61 @@ fn run_writes_every_output_and_a_bad_scene_writes_nothing() {
     let root = common::root();
     let out = std::env::temp_dir().join(format!("proppant-cli-{}", std::process::id()));
     let p = root.join("tests/scenes/base.toml");
-    let text = cli(&["run", p.to_str().unwrap(), "--quiet", "--out", out.to_str().unwrap()]).unwrap();
+    let text = cli(&[
+        "run",
+        p.to_str().unwrap(),
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ])
+    .unwrap();
     assert!(text.contains("dp ="), "{text}");
-    for f in ["summary.json", "scene.resolved.toml", "timeseries.csv", "fields.vti", "concentration.png"] {
+    for f in [
+        "summary.json",
+        "scene.resolved.toml",
+        "timeseries.csv",
+        "fields.vti",
+        "concentration.png",
+    ] {
         assert!(out.join(f).exists(), "{f} missing");
     }
-    let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
-    for key in ["pressure_drop.dimensionless", "pressure_drop.pa", "mass_balance.relative_error", "steps", "wall_time_s", "linear_solver.name", "linear_solver.total_iterations", "concentration.max", "bridged_area_fraction", "packed_area_fraction"] {
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    for key in [
+        "pressure_drop.dimensionless",
+        "pressure_drop.pa",
+        "mass_balance.relative_error",
+        "steps",
+        "wall_time_s",
+        "linear_solver.name",
+        "linear_solver.total_iterations",
+        "concentration.max",
+        "bridged_area_fraction",
+        "packed_area_fraction",
+    ] {
         let v = key.split('.').fold(&s, |v, k| &v[k]);
         assert!(!v.is_null(), "summary.json lacks {key}");
     }
     // No temporary files are left behind.
-    assert!(std::fs::read_dir(&out).unwrap().all(|e| !e.unwrap().file_name().to_string_lossy().contains(".tmp.")));
+    assert!(
+        std::fs::read_dir(&out).unwrap().all(|e| !e
+            .unwrap()
+            .file_name()
+            .to_string_lossy()
+            .contains(".tmp."))
+    );
     let bad = root.join("tests/bad_scenes/nx_one.toml");
     let out2 = out.join("bad");
-    assert!(cli(&["run", bad.to_str().unwrap(), "--quiet", "--out", out2.to_str().unwrap()]).is_err());
+    assert!(
+        cli(&[
+            "run",
+            bad.to_str().unwrap(),
+            "--quiet",
+            "--out",
+            out2.to_str().unwrap()
+        ])
+        .is_err()
+    );
     assert!(!out2.exists());
     let _ = std::fs::remove_dir_all(&out);
 }

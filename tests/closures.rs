@@ -14,34 +14,60 @@ const D: f64 = 1e-3;
 
 fn mob(b: &dyn BridgingCriterion, w: &[f64], c: &[f64], v: &[f64]) -> Vec<f64> {
     let mut out = vec![0.0; w.len()];
-    b.mobility(&FaceState { width: w, concentration: c, speed: v, diameter: D }, &mut out);
+    b.mobility(
+        &FaceState {
+            width: w,
+            concentration: c,
+            speed: v,
+            diameter: D,
+        },
+        &mut out,
+    );
     out
 }
 
 #[test]
 fn kinematic_by_hand() {
     let k = Kinematic::default();
-    assert_eq!(mob(&k, &[2.4e-3, 2.5e-3, 2.6e-3], &[0.0; 3], &[0.0; 3]), vec![0.0, 0.0, 1.0]);
+    assert_eq!(
+        mob(&k, &[2.4e-3, 2.5e-3, 2.6e-3], &[0.0; 3], &[0.0; 3]),
+        vec![0.0, 0.0, 1.0]
+    );
     assert_eq!(k.dependence(), Dependence::Width);
-    assert_eq!(mob(&NoBridging::default(), &[1e-4], &[0.5], &[0.0]), vec![1.0]);
+    assert_eq!(
+        mob(&NoBridging::default(), &[1e-4], &[0.5], &[0.0]),
+        vec![1.0]
+    );
 }
 
 #[test]
 fn concentration_by_hand() {
     // C = 0.085 = C_ref / 2: w_crit = min(2.5, 1 + 0.5 * 1.5) d = 1.75 d.
     let c = Concentration::default();
-    assert_eq!(mob(&c, &[1.7e-3, 1.8e-3], &[0.085, 0.085], &[0.0; 2]), vec![0.0, 1.0]);
+    assert_eq!(
+        mob(&c, &[1.7e-3, 1.8e-3], &[0.085, 0.085], &[0.0; 2]),
+        vec![0.0, 1.0]
+    );
     // Above C_ref the cap b = 2.5 applies.
-    assert_eq!(mob(&c, &[2.4e-3, 2.6e-3], &[0.5, 0.5], &[0.0; 2]), vec![0.0, 1.0]);
+    assert_eq!(
+        mob(&c, &[2.4e-3, 2.6e-3], &[0.5, 0.5], &[0.0; 2]),
+        vec![0.0, 1.0]
+    );
 }
 
 #[test]
 fn velocity_window_by_hand() {
     let v = VelocityWindow::default();
     // w* = 2.7 d: v_crit = 0.05 (1 - 2 * 0.2) = 0.03 m/s.
-    assert_eq!(mob(&v, &[2.7e-3, 2.7e-3], &[0.05; 2], &[0.029, 0.031]), vec![0.0, 1.0]);
+    assert_eq!(
+        mob(&v, &[2.7e-3, 2.7e-3], &[0.05; 2], &[0.029, 0.031]),
+        vec![0.0, 1.0]
+    );
     // Above 3d always moves; at or below b d never.
-    assert_eq!(mob(&v, &[3.01e-3, 2.5e-3], &[0.05; 2], &[0.0, 10.0]), vec![1.0, 0.0]);
+    assert_eq!(
+        mob(&v, &[3.01e-3, 2.5e-3], &[0.05; 2], &[0.0, 10.0]),
+        vec![1.0, 0.0]
+    );
     // SPEC: at u = 0.8 U = 0.02 m/s in the clean linear channel, speed 0.02 / w; the criterion
     // arrests from w*/d <= (3 + sqrt 5)/2 = 2.618: just above it moves, just below it does not.
     let r = (3.0 + 5f64.sqrt()) / 2.0;
@@ -56,7 +82,11 @@ fn velocity_window_by_hand() {
 fn mobility_is_monotone_in_width() {
     let ws: Vec<f64> = (0..400).map(|i| 1e-3 + 1e-5 * i as f64).collect();
     let n = ws.len();
-    for b in [&Kinematic::default() as &dyn BridgingCriterion, &Concentration::default(), &VelocityWindow::default()] {
+    for b in [
+        &Kinematic::default() as &dyn BridgingCriterion,
+        &Concentration::default(),
+        &VelocityWindow::default(),
+    ] {
         let m = mob(b, &ws, &vec![0.05; n], &vec![0.04; n]);
         assert!(m.windows(2).all(|p| p[1] >= p[0]), "{b:?}");
     }
@@ -75,7 +105,10 @@ fn rheology_by_hand_and_monotone() {
     Newtonian::default().relative_viscosity(&[0.3], 0.65, &mut o[..1]);
     assert_eq!(o[0], 1.0);
     let cs: Vec<f64> = (0..200).map(|i| 0.6499 * i as f64 / 199.0).collect();
-    for r in [&Krieger::default() as &dyn Rheology, &MaronPierce::default()] {
+    for r in [
+        &Krieger::default() as &dyn Rheology,
+        &MaronPierce::default(),
+    ] {
         let mut mu = vec![0.0; cs.len()];
         r.relative_viscosity(&cs, 0.65, &mut mu);
         assert!(mu.windows(2).all(|p| p[1] > p[0]));
@@ -84,7 +117,13 @@ fn rheology_by_hand_and_monotone() {
 
 #[test]
 fn settling_by_hand_and_monotone_hindrance() {
-    let ctx = SettlingContext { diameter: 1e-3, particle_density: 2600.0, fluid_density: 1000.0, fluid_viscosity: 3e-3, gravity: 9.81 };
+    let ctx = SettlingContext {
+        diameter: 1e-3,
+        particle_density: 2600.0,
+        fluid_density: 1000.0,
+        fluid_viscosity: 3e-3,
+        gravity: 9.81,
+    };
     // SPEC: v_St = 2 a^2 rho g (zeta - 1) / (9 mu) = 2 * 2.5e-7 * 1000 * 9.81 * 1.6 / 0.027 = 0.29067 m/s.
     let v = Stokes::default().terminal_velocity(&ctx);
     assert!((v - 2.0 * 2.5e-7 * 1000.0 * 9.81 * 1.6 / (9.0 * 3e-3)).abs() < 1e-15);
@@ -92,7 +131,10 @@ fn settling_by_hand_and_monotone_hindrance() {
     let mut f = [0.0; 3];
     Stokes::default().hindrance(&[0.0, 0.325, 0.65], 0.65, &mut f);
     assert_eq!(f, [1.0, 0.5f64.powi(5), 0.0]);
-    let e = Stokes { hindrance: Hindrance::Exponential, ..Default::default() };
+    let e = Stokes {
+        hindrance: Hindrance::Exponential,
+        ..Default::default()
+    };
     e.hindrance(&[0.1], 0.65, &mut f[..1]);
     assert!((f[0] - (-0.59f64).exp() * (1.0 - 0.1 / 0.65)).abs() < 1e-15);
     let cs: Vec<f64> = (0..100).map(|i| 0.65 * i as f64 / 99.0).collect();
@@ -105,7 +147,11 @@ fn settling_by_hand_and_monotone_hindrance() {
 
 #[test]
 fn packing_closures_by_hand() {
-    let ctx = PackingContext { max_concentration: 0.65, diameter: 1e-3, width_scale: 5e-3 };
+    let ctx = PackingContext {
+        max_concentration: 0.65,
+        diameter: 1e-3,
+        width_scale: 5e-3,
+    };
     let kc = KozenyCarman::default();
     // k = 1e-6 * 0.35^3 / (180 * 0.4225) = 5.6376e-10 m^2; M_pack = w k / w0^2.
     let k = kc.permeability(1e-3, 0.65);
@@ -125,13 +171,23 @@ fn packing_closures_by_hand() {
     assert!(mm.windows(2).all(|p| p[1] <= p[0]) && mm.iter().all(|&m| m > 0.0));
     let ws: Vec<f64> = (1..100).map(|i| 0.01 * i as f64).collect();
     let mut mw = vec![0.0; ws.len()];
-    cap.mobility(&ctx, &Krieger::default(), &ws, &vec![0.2; ws.len()], &mut mw);
+    cap.mobility(
+        &ctx,
+        &Krieger::default(),
+        &ws,
+        &vec![0.2; ws.len()],
+        &mut mw,
+    );
     assert!(mw.windows(2).all(|p| p[1] > p[0]));
 }
 
 #[test]
 fn widths_by_hand() {
-    let ctx = WidthContext { length: 100.0, height: 20.0, width_scale: 5e-3 };
+    let ctx = WidthContext {
+        length: 100.0,
+        height: 20.0,
+        width_scale: 5e-3,
+    };
     let mut o = [0.0; 3];
     Linear::default().evaluate(&ctx, &[0.0, 0.5, 1.0], &[0.0; 3], 0.0, &mut o);
     // Exact up to the round-off of 0.3 - 1.
@@ -140,7 +196,9 @@ fn widths_by_hand() {
     }
     // Elliptic at x = 0: w2 + 1 at mid-height, w2 at the edges; at x = 1 times w1.
     Elliptic::default().evaluate(&ctx, &[0.0, 0.0, 1.0], &[0.1, 0.0, 0.1], 0.0, &mut o);
-    assert!((o[0] - 1.65).abs() < 1e-15 && (o[1] - 0.65).abs() < 1e-15 && (o[2] - 0.495).abs() < 1e-15);
+    assert!(
+        (o[0] - 1.65).abs() < 1e-15 && (o[1] - 0.65).abs() < 1e-15 && (o[2] - 0.495).abs() < 1e-15
+    );
     Uniform { ratio: 0.7 }.evaluate(&ctx, &[0.3], &[0.1], 0.0, &mut o[..1]);
     assert_eq!(o[0], 0.7);
 }

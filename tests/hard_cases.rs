@@ -12,12 +12,25 @@ const MASS_TOL: f64 = 1e-12;
 
 fn check(sim: &Simulation<'_>, what: &str) {
     let cmax = sim.scene.particles.max_concentration;
-    assert!(sim.c.iter().all(|c| c.is_finite() && *c >= 0.0 && *c <= cmax), "{what}: C outside [0, C_max]");
-    assert!(sim.p.iter().all(|p| p.is_finite()), "{what}: non-finite pressure");
+    assert!(
+        sim.c
+            .iter()
+            .all(|c| c.is_finite() && *c >= 0.0 && *c <= cmax),
+        "{what}: C outside [0, C_max]"
+    );
+    assert!(
+        sim.p.iter().all(|p| p.is_finite()),
+        "{what}: non-finite pressure"
+    );
     assert!(sim.pressure_drop().is_finite(), "{what}");
     let e = sim.mass.relative_error();
     assert!(e.abs() < MASS_TOL, "{what}: mass error {e:e}");
-    assert!((sim.time - sim.end_time()).abs() <= 1e-12 * sim.end_time(), "{what}: stopped at {} of {}", sim.time, sim.end_time());
+    assert!(
+        (sim.time - sim.end_time()).abs() <= 1e-12 * sim.end_time(),
+        "{what}: stopped at {} of {}",
+        sim.time,
+        sim.end_time()
+    );
 }
 
 fn paper(name: &str, extra: &[&str]) -> Scene {
@@ -39,7 +52,10 @@ fn all_paper_scenes_conserve_mass_and_stay_bounded() {
 
 #[test]
 fn injection_near_packing() {
-    let s = paper("linear-neutral-standard", &["injection.concentration=0.6", "injection.duration=3000.0"]);
+    let s = paper(
+        "linear-neutral-standard",
+        &["injection.concentration=0.6", "injection.duration=3000.0"],
+    );
     let mut sim = Simulation::new(&s).unwrap();
     sim.run(&mut Quiet).unwrap();
     check(&sim, "C_in = 0.6");
@@ -48,7 +64,10 @@ fn injection_near_packing() {
 
 #[test]
 fn near_closed_outlet() {
-    let s = paper("linear-neutral-standard", &["channel.width.outlet_ratio=0.05"]);
+    let s = paper(
+        "linear-neutral-standard",
+        &["channel.width.outlet_ratio=0.05"],
+    );
     let mut sim = Simulation::new(&s).unwrap();
     sim.run(&mut Quiet).unwrap();
     check(&sim, "w1 = 0.05");
@@ -109,7 +128,16 @@ fn hindered_settling_in_a_closed_box() {
     for law in ["stokes", "allen_newton"] {
         let s = common::scene(
             &common::base_scene(),
-            &["grid.nx=8", "grid.ny=24", "particles.density=2600.0", "channel.width.type=uniform", "bridging.type=none", &format!("settling.type={law}"), "numerics.end_time=400.0", "injection.concentration=0.0"],
+            &[
+                "grid.nx=8",
+                "grid.ny=24",
+                "particles.density=2600.0",
+                "channel.width.type=uniform",
+                "bridging.type=none",
+                &format!("settling.type={law}"),
+                "numerics.end_time=400.0",
+                "injection.concentration=0.0",
+            ],
         );
         let mut sim = Simulation::new(&s).unwrap();
         sim.set_inlet_velocity(0.0);
@@ -120,7 +148,11 @@ fn hindered_settling_in_a_closed_box() {
         // "more than twice the initial 0.2") and the top clears.
         let nx = sim.grid.nx;
         assert!(sim.c[0] > 0.4, "{law}: bottom C = {}", sim.c[0]);
-        assert!(sim.c[sim.c.len() - nx] < 1e-3, "{law}: top C = {}", sim.c[sim.c.len() - nx]);
+        assert!(
+            sim.c[sim.c.len() - nx] < 1e-3,
+            "{law}: top C = {}",
+            sim.c[sim.c.len() - nx]
+        );
     }
 }
 
@@ -129,12 +161,21 @@ fn hindered_settling_in_a_closed_box() {
 /// block attached to the bridge grows upstream.
 #[test]
 fn packed_front_grows_upstream() {
-    let s = paper("linear-neutral-standard", &["injection.concentration=0.3", "numerics.end_time=3000.0", "injection.duration=3000.0"]);
+    let s = paper(
+        "linear-neutral-standard",
+        &[
+            "injection.concentration=0.3",
+            "numerics.end_time=3000.0",
+            "injection.duration=3000.0",
+        ],
+    );
     let mut sim = Simulation::new(&s).unwrap();
     let cmax = 0.65;
     let (nx, mid) = (sim.grid.nx, sim.grid.ny / 2);
     // The bridge line: the first x-face with B = 0 on the middle row (kinematic: x > 0.714).
-    let ib = (0..=nx).find(|&i| sim.bx[sim.grid.xface(i, mid)] == 0.0).unwrap();
+    let ib = (0..=nx)
+        .find(|&i| sim.bx[sim.grid.xface(i, mid)] == 0.0)
+        .unwrap();
     assert_eq!(ib, 43, "bridge line at x = {}", ib as f64 / nx as f64);
     let packed = |sim: &Simulation<'_>, i: usize| sim.c[mid * nx + i] >= cmax * (1.0 - 1e-9);
     let mut fronts = Vec::new();
@@ -144,7 +185,10 @@ fn packed_front_grows_upstream() {
         sim.step(t_end - sim.time).unwrap();
         assert!(sim.c.iter().all(|&c| c <= cmax), "C above C_max");
         if bridge_cell_packed {
-            assert!(packed(&sim, ib - 1), "the cell against the bridge lost particles");
+            assert!(
+                packed(&sim, ib - 1),
+                "the cell against the bridge lost particles"
+            );
         }
         bridge_cell_packed = packed(&sim, ib - 1);
         if bridge_cell_packed {
@@ -157,6 +201,13 @@ fn packed_front_grows_upstream() {
     }
     check(&sim, "packing");
     assert!(fronts.len() > 10, "no packing");
-    assert!(fronts.windows(2).all(|w| w[1] <= w[0]), "the packed block shrank: {fronts:?}");
-    assert!(fronts.last().unwrap() + 3 <= fronts[0], "the front did not grow upstream: {:?}", (fronts[0], fronts.last()));
+    assert!(
+        fronts.windows(2).all(|w| w[1] <= w[0]),
+        "the packed block shrank: {fronts:?}"
+    );
+    assert!(
+        fronts.last().unwrap() + 3 <= fronts[0],
+        "the front did not grow upstream: {:?}",
+        (fronts[0], fronts.last())
+    );
 }

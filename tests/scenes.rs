@@ -32,25 +32,46 @@ fn paper_table_has_four_rows() {
 #[test]
 fn bad_scene_corpus_is_rejected_with_the_key() {
     let dir = common::tests_dir().join("bad_scenes");
-    let mut files: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().path()).collect();
+    let mut files: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
     files.sort();
-    assert!(files.len() >= 20, "the corpus must have at least 20 bad scenes, has {}", files.len());
+    assert!(
+        files.len() >= 20,
+        "the corpus must have at least 20 bad scenes, has {}",
+        files.len()
+    );
     for f in files {
         let text = std::fs::read_to_string(&f).unwrap();
-        let expect = text.lines().next().and_then(|l| l.strip_prefix("# expect: ")).unwrap_or_else(|| panic!("{}: first line must be `# expect: ...`", f.display()));
+        let expect = text
+            .lines()
+            .next()
+            .and_then(|l| l.strip_prefix("# expect: "))
+            .unwrap_or_else(|| panic!("{}: first line must be `# expect: ...`", f.display()));
         let res = std::panic::catch_unwind(|| Scene::load(&f, &[]));
         let res = res.unwrap_or_else(|_| panic!("{} panicked", f.display()));
         let err = match res {
             Ok(_) => panic!("{} was accepted", f.display()),
             Err(e) => e.to_string(),
         };
-        assert!(err.contains(expect), "{}: error `{err}` does not contain `{expect}`", f.display());
+        assert!(
+            err.contains(expect),
+            "{}: error `{err}` does not contain `{expect}`",
+            f.display()
+        );
     }
 }
 
 #[test]
 fn unknown_name_lists_valid_names() {
-    let err = Scene::from_str_with(&common::base_scene(), &["bridging.type=kinematc".into()], Path::new(".")).unwrap_err().to_string();
+    let err = Scene::from_str_with(
+        &common::base_scene(),
+        &["bridging.type=kinematc".into()],
+        Path::new("."),
+    )
+    .unwrap_err()
+    .to_string();
     for n in ["none", "kinematic", "concentration", "velocity_window"] {
         assert!(err.contains(n), "{err}");
     }
@@ -60,7 +81,15 @@ fn unknown_name_lists_valid_names() {
 #[test]
 fn set_overrides_values_and_switches_closures() {
     let text = common::base_scene();
-    let s = common::scene(&text, &["grid.nx=33", "bridging.type=velocity_window", "bridging.critical_speed=0.1", "injection.concentration=0.1"]);
+    let s = common::scene(
+        &text,
+        &[
+            "grid.nx=33",
+            "bridging.type=velocity_window",
+            "bridging.critical_speed=0.1",
+            "injection.concentration=0.1",
+        ],
+    );
     assert_eq!(s.grid.nx, 33);
     assert_eq!(s.injection.concentration, 0.1);
     let t = s.resolved_toml().unwrap();
@@ -69,11 +98,18 @@ fn set_overrides_values_and_switches_closures() {
     // Switching the type drops the old closure's parameters.
     let s = common::scene(&t, &["bridging.type=kinematic", "bridging.factor=2.6"]);
     let t2 = s.resolved_toml().unwrap();
-    assert!(t2.contains("factor = 2.6") && !t2.contains("critical_speed"), "{t2}");
+    assert!(
+        t2.contains("factor = 2.6") && !t2.contains("critical_speed"),
+        "{t2}"
+    );
     // A bad --set names its key.
-    let e = Scene::from_str_with(&text, &["grid.nx".into()], Path::new(".")).unwrap_err().to_string();
+    let e = Scene::from_str_with(&text, &["grid.nx".into()], Path::new("."))
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("expected key.path=value"), "{e}");
-    let e = Scene::from_str_with(&text, &["grid.nx=1".into()], Path::new(".")).unwrap_err().to_string();
+    let e = Scene::from_str_with(&text, &["grid.nx=1".into()], Path::new("."))
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("grid.nx"), "{e}");
 }
 
@@ -81,7 +117,19 @@ fn set_overrides_values_and_switches_closures() {
 fn resolved_scene_round_trips_with_every_default() {
     let s = common::scene(&common::base_scene(), &[]);
     let t = s.resolved_toml().unwrap();
-    for key in ["[fluid]", "viscosity = 0.003", "[bridging]", "type = \"kinematic\"", "[rheology]", "exponent = 1.89", "[packing]", "type = \"kozeny_carman\"", "[linear_solver]", "cfl = 0.9", "limiter = \"mc\""] {
+    for key in [
+        "[fluid]",
+        "viscosity = 0.003",
+        "[bridging]",
+        "type = \"kinematic\"",
+        "[rheology]",
+        "exponent = 1.89",
+        "[packing]",
+        "type = \"kozeny_carman\"",
+        "[linear_solver]",
+        "cfl = 0.9",
+        "limiter = \"mc\"",
+    ] {
         assert!(t.contains(key), "resolved scene lacks `{key}`:\n{t}");
     }
     let again = common::scene(&t, &[]).resolved_toml().unwrap();
@@ -92,7 +140,11 @@ fn resolved_scene_round_trips_with_every_default() {
 fn table_width_matches_linear_channel() {
     use proppant::closures::width::{Linear, WidthContext, WidthField};
     let s = Scene::load(&common::tests_dir().join("scenes/table.toml"), &[]).unwrap();
-    let ctx = WidthContext { length: 100.0, height: 20.0, width_scale: 5e-3 };
+    let ctx = WidthContext {
+        length: 100.0,
+        height: 20.0,
+        width_scale: 5e-3,
+    };
     let x = [0.0, 0.25, 0.5, 0.9, 1.0];
     let y = [0.0, 0.1, 0.05, 0.2, 0.13];
     let (mut a, mut b) = ([0.0; 5], [0.0; 5]);
@@ -108,7 +160,19 @@ fn table_width_matches_linear_channel() {
 fn table_parser_rejects_bad_files() {
     use proppant::closures::width::Table;
     assert!(Table::parse("a,b,c\n").unwrap_err().contains("header"));
-    assert!(Table::parse("x,y,w\n0,0,1\n1,0,1\n0,1,1\n").unwrap_err().contains("tensor grid"));
-    assert!(Table::parse("x,y,w\n0,0,1\n1,0,-1\n0,1,1\n1,1,1\n").unwrap_err().contains("> 0"));
-    assert!(Table::parse("x,y,w\n0,0,1\n1,0,zz\n0,1,1\n1,1,1\n").unwrap_err().contains("not a finite number"));
+    assert!(
+        Table::parse("x,y,w\n0,0,1\n1,0,1\n0,1,1\n")
+            .unwrap_err()
+            .contains("tensor grid")
+    );
+    assert!(
+        Table::parse("x,y,w\n0,0,1\n1,0,-1\n0,1,1\n1,1,1\n")
+            .unwrap_err()
+            .contains("> 0")
+    );
+    assert!(
+        Table::parse("x,y,w\n0,0,1\n1,0,zz\n0,1,1\n1,1,1\n")
+            .unwrap_err()
+            .contains("not a finite number")
+    );
 }

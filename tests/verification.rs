@@ -9,7 +9,9 @@ use proppant::impes::{Quiet, Simulation};
 use proppant::linsolve::{Cholesky, CsrMatrix, LinearSolverSpec};
 
 fn observed_orders(h: &[f64], e: &[f64]) -> Vec<f64> {
-    (1..e.len()).map(|k| (e[k - 1] / e[k]).ln() / (h[k - 1] / h[k]).ln()).collect()
+    (1..e.len())
+        .map(|k| (e[k - 1] / e[k]).ln() / (h[k - 1] / h[k]).ln())
+        .collect()
 }
 
 /// Clean fluid in the linear channel: Delta p = 12 u_in int_0^1 w^-3 dx = 86.667 for w1 = 0.3.
@@ -20,7 +22,10 @@ fn clean_linear_channel_pressure_drop_converges_at_second_order() {
     let mut errs = Vec::new();
     let mut hs = Vec::new();
     for nx in [25, 50, 100, 200] {
-        let s = common::scene(&common::base_scene(), &[&format!("grid.nx={nx}"), "injection.concentration=0.0"]);
+        let s = common::scene(
+            &common::base_scene(),
+            &[&format!("grid.nx={nx}"), "injection.concentration=0.0"],
+        );
         let mut sim = Simulation::new(&s).unwrap();
         sim.solve_pressure().unwrap();
         errs.push((sim.pressure_drop() - exact).abs());
@@ -55,12 +60,25 @@ fn manufactured_variable_coefficient_pressure_is_second_order() {
         let g = Grid::new(n, n, h);
         let (xc, yc) = g.cell_centres();
         let mob: Vec<f64> = xc.iter().zip(&yc).map(|(&x, &y)| mm(x, y)).collect();
-        let source: Vec<f64> = xc.iter().zip(&yc).map(|(&x, &y)| -f(x, y) * g.area()).collect();
-        let inlet: Vec<f64> = (0..n).map(|j| {
-            let y = (j as f64 + 0.5) * g.dy;
-            mm(0.0, y) * 2.0 * (k * y).cos() * g.dy
-        }).collect();
-        let inp = PressureInputs { grid: &g, mob: &mob, rho: None, bu: 0.0, inlet: &inlet, source: Some(&source) };
+        let source: Vec<f64> = xc
+            .iter()
+            .zip(&yc)
+            .map(|(&x, &y)| -f(x, y) * g.area())
+            .collect();
+        let inlet: Vec<f64> = (0..n)
+            .map(|j| {
+                let y = (j as f64 + 0.5) * g.dy;
+                mm(0.0, y) * 2.0 * (k * y).cos() * g.dy
+            })
+            .collect();
+        let inp = PressureInputs {
+            grid: &g,
+            mob: &mob,
+            rho: None,
+            bu: 0.0,
+            inlet: &inlet,
+            source: Some(&source),
+        };
         let mut a = CsrMatrix::from_rows(&g.five_point_rows());
         let (mut b, mut p_out) = (vec![0.0; g.cells()], vec![0.0; n]);
         assemble(&inp, &mut a, &mut b, &mut p_out, &mut []);
@@ -68,12 +86,19 @@ fn manufactured_variable_coefficient_pressure_is_second_order() {
         solver.setup(&a).unwrap();
         let mut p = vec![0.0; g.cells()];
         solver.solve(&a, &b, &mut p).unwrap();
-        let err = p.iter().zip(xc.iter().zip(&yc)).map(|(p, (&x, &y))| (p - pe(x, y)).abs()).fold(0.0, f64::max);
+        let err = p
+            .iter()
+            .zip(xc.iter().zip(&yc))
+            .map(|(p, (&x, &y))| (p - pe(x, y)).abs())
+            .fold(0.0, f64::max);
         errs.push(err);
         hs.push(1.0 / n as f64);
     }
     let p = observed_orders(&hs, &errs);
-    assert!(p.iter().skip(1).all(|&p| p > 1.8), "errors {errs:?}, orders {p:?}");
+    assert!(
+        p.iter().skip(1).all(|&p| p > 1.8),
+        "errors {errs:?}, orders {p:?}"
+    );
 }
 
 /// A stratified fluid at rest (no injection) keeps zero face fluxes to round-off, for stable and
@@ -83,7 +108,14 @@ fn stratified_rest_state_is_well_balanced() {
     for heavy_on_top in [false, true] {
         let s = common::scene(
             &common::base_scene(),
-            &["particles.density=2600.0", "grid.nx=20", "grid.ny=20", "channel.width.type=uniform", "injection.concentration=0.0", "bridging.type=none"],
+            &[
+                "particles.density=2600.0",
+                "grid.nx=20",
+                "grid.ny=20",
+                "channel.width.type=uniform",
+                "injection.concentration=0.0",
+                "bridging.type=none",
+            ],
         );
         let mut sim = Simulation::new(&s).unwrap();
         assert!(sim.scales.buoyancy_number > 3000.0);
@@ -98,17 +130,32 @@ fn stratified_rest_state_is_well_balanced() {
         for _ in 0..200 {
             sim.step(1e-3).unwrap();
             // Round-off: |p| ~ Bu h rho ~ 1e3, eps 2.2e-16, transmissibility ~ 0.1 -> ~1e-14.
-            assert!(sim.max_face_flux() <= 1e-12, "heavy_on_top {heavy_on_top}: max flux {}", sim.max_face_flux());
+            assert!(
+                sim.max_face_flux() <= 1e-12,
+                "heavy_on_top {heavy_on_top}: max flux {}",
+                sim.max_face_flux()
+            );
         }
         // Round-off fluxes (<= 1e-12) over 200 steps of dt = 1e-3 move at most
         // 200 dt 1e-12 C / area = 200 * 1e-3 * 1e-12 * 0.3 / 5e-4 = 1.2e-10 of concentration.
-        let drift = sim.c.iter().zip(&c0).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        let drift = sim
+            .c
+            .iter()
+            .zip(&c0)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
         assert!(drift <= 1.2e-10, "concentration drifted by {drift}");
     }
 }
 
 fn uniform_channel(nx: usize, extra: &[&str]) -> proppant::scene::Scene {
-    let mut sets = vec![format!("grid.nx={nx}"), "grid.ny=2".into(), "channel.width.type=uniform".into(), "bridging.type=none".into(), "rheology.type=newtonian".into()];
+    let mut sets = vec![
+        format!("grid.nx={nx}"),
+        "grid.ny=2".into(),
+        "channel.width.type=uniform".into(),
+        "bridging.type=none".into(),
+        "rheology.type=newtonian".into(),
+    ];
     sets.extend(extra.iter().map(|s| s.to_string()));
     let refs: Vec<&str> = sets.iter().map(String::as_str).collect();
     common::scene(&common::base_scene(), &refs)
@@ -119,21 +166,46 @@ fn uniform_channel(nx: usize, extra: &[&str]) -> proppant::scene::Scene {
 #[test]
 fn step_profile_is_tvd_for_every_limiter() {
     for lim in proppant::scene::Limiter::ALL {
-        let s = uniform_channel(100, &["injection.concentration=0.3", "injection.duration=2000.0", &format!("numerics.limiter={}", lim.name())]);
+        let s = uniform_channel(
+            100,
+            &[
+                "injection.concentration=0.3",
+                "injection.duration=2000.0",
+                &format!("numerics.limiter={}", lim.name()),
+            ],
+        );
         let mut sim = Simulation::new(&s).unwrap();
         sim.run(&mut Quiet).unwrap();
         let nx = sim.grid.nx;
         for j in 0..sim.grid.ny {
             let row = &sim.c[j * nx..(j + 1) * nx];
-            assert!(row.iter().all(|&c| (0.0..=0.3 * (1.0 + 1e-12)).contains(&c)), "{lim:?}: out of [0, C_in]");
+            assert!(
+                row.iter()
+                    .all(|&c| (0.0..=0.3 * (1.0 + 1e-12)).contains(&c)),
+                "{lim:?}: out of [0, C_in]"
+            );
             // Monotone (up to round-off) means no new extrema.
-            let worst = row.windows(2).enumerate().map(|(i, p)| (p[1] - p[0], i)).fold((f64::MIN, 0), |a, b| if b.0 > a.0 { b } else { a });
-            assert!(worst.0 <= 1e-13, "{lim:?}: not monotone, rises by {} at cell {}: {:?}", worst.0, worst.1, &row[worst.1.saturating_sub(3)..(worst.1 + 4).min(nx)]);
-            let tv: f64 = row.windows(2).map(|p| (p[1] - p[0]).abs()).sum::<f64>() + (0.3 - row[0]).abs();
+            let worst = row
+                .windows(2)
+                .enumerate()
+                .map(|(i, p)| (p[1] - p[0], i))
+                .fold((f64::MIN, 0), |a, b| if b.0 > a.0 { b } else { a });
+            assert!(
+                worst.0 <= 1e-13,
+                "{lim:?}: not monotone, rises by {} at cell {}: {:?}",
+                worst.0,
+                worst.1,
+                &row[worst.1.saturating_sub(3)..(worst.1 + 4).min(nx)]
+            );
+            let tv: f64 =
+                row.windows(2).map(|p| (p[1] - p[0]).abs()).sum::<f64>() + (0.3 - row[0]).abs();
             assert!(tv <= 0.3 * (1.0 + 1e-12), "{lim:?}: TV {tv}");
         }
         // The front has reached x = 0.5 (t = 0.5 with u = 1).
-        assert!(sim.c[nx / 2 - 5] > 0.2 && sim.c[nx / 2 + 5] < 0.1, "{lim:?}");
+        assert!(
+            sim.c[nx / 2 - 5] > 0.2 && sim.c[nx / 2 + 5] < 0.1,
+            "{lim:?}"
+        );
     }
 }
 
@@ -141,31 +213,63 @@ fn step_profile_is_tvd_for_every_limiter() {
 /// limiter loses a little at the extremum, so 2 is not expected exactly).
 #[test]
 fn smooth_profile_converges_at_second_order() {
-    let bump = |x: f64| if (0.1..0.5).contains(&x) { 0.05 * (std::f64::consts::PI * (x - 0.1) / 0.4).sin().powi(4) } else { 0.0 };
+    let bump = |x: f64| {
+        if (0.1..0.5).contains(&x) {
+            0.05 * (std::f64::consts::PI * (x - 0.1) / 0.4).sin().powi(4)
+        } else {
+            0.0
+        }
+    };
     let mut errs = Vec::new();
     let mut hs = Vec::new();
     for nx in [100, 200, 400, 800] {
-        let s = uniform_channel(nx, &["injection.concentration=0.0", "numerics.limiter=van_leer", "numerics.end_time=1200.0", "numerics.cfl=0.5"]);
+        let s = uniform_channel(
+            nx,
+            &[
+                "injection.concentration=0.0",
+                "numerics.limiter=van_leer",
+                "numerics.end_time=1200.0",
+                "numerics.cfl=0.5",
+            ],
+        );
         let mut sim = Simulation::new(&s).unwrap();
         let (xc, _) = sim.grid.cell_centres();
         // Cell averages of the bump (Simpson on 8 sub-intervals), so the initial error is O(h^4).
         let dx = sim.grid.dx;
         let avg = |x: f64| {
             let n = 8;
-            (0..=n).map(|i| {
-                let w = if i == 0 || i == n { 1.0 } else if i % 2 == 1 { 4.0 } else { 2.0 };
-                w * bump(x - 0.5 * dx + dx * i as f64 / n as f64)
-            }).sum::<f64>() / (3.0 * n as f64)
+            (0..=n)
+                .map(|i| {
+                    let w = if i == 0 || i == n {
+                        1.0
+                    } else if i % 2 == 1 {
+                        4.0
+                    } else {
+                        2.0
+                    };
+                    w * bump(x - 0.5 * dx + dx * i as f64 / n as f64)
+                })
+                .sum::<f64>()
+                / (3.0 * n as f64)
         };
         let c0: Vec<f64> = xc.iter().map(|&x| avg(x)).collect();
         sim.set_concentration(&c0).unwrap();
         sim.run(&mut Quiet).unwrap();
         let t = sim.time;
         assert!((t - 0.3).abs() < 1e-12);
-        let e: f64 = sim.c.iter().zip(&xc).map(|(c, &x)| (c - avg(x - t)).abs()).sum::<f64>() / xc.len() as f64;
+        let e: f64 = sim
+            .c
+            .iter()
+            .zip(&xc)
+            .map(|(c, &x)| (c - avg(x - t)).abs())
+            .sum::<f64>()
+            / xc.len() as f64;
         errs.push(e);
         hs.push(dx);
     }
     let p = observed_orders(&hs, &errs);
-    assert!(p.last().copied().unwrap_or(0.0) >= 1.8, "errors {errs:?}, orders {p:?}");
+    assert!(
+        p.last().copied().unwrap_or(0.0) >= 1.8,
+        "errors {errs:?}, orders {p:?}"
+    );
 }

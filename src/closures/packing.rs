@@ -26,7 +26,14 @@ pub struct PackingContext {
 pub trait PackedBed: Send + Sync + std::fmt::Debug {
     /// Writes the nondimensional mobility M (> 0) of every cell from its aperture w (nondimensional)
     /// and concentration C, using `rheology` for the suspension. `out` may be used as scratch.
-    fn mobility(&self, ctx: &PackingContext, rheology: &dyn Rheology, w: &[f64], c: &[f64], out: &mut [f64]);
+    fn mobility(
+        &self,
+        ctx: &PackingContext,
+        rheology: &dyn Rheology,
+        w: &[f64],
+        c: &[f64],
+        out: &mut [f64],
+    );
     /// Checks parameters.
     fn prepare(&mut self) -> Result<(), ParamError> {
         Ok(())

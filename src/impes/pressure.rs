@@ -17,7 +17,11 @@ use crate::linsolve::CsrMatrix;
 /// Harmonic mean 2ab / (a + b) (0 if both are 0).
 #[inline]
 pub fn harmonic(a: f64, b: f64) -> f64 {
-    if a + b > 0.0 { 2.0 * a * b / (a + b) } else { 0.0 }
+    if a + b > 0.0 {
+        2.0 * a * b / (a + b)
+    } else {
+        0.0
+    }
 }
 
 /// Inputs of one assembly (public so that solver studies can assemble matrices themselves).
@@ -54,7 +58,13 @@ pub fn hydrostatic(g: &Grid, rho: &[f64], bu: f64, p_h: &mut [f64]) {
 /// Fills the values of `a` (fixed five-point pattern), the right-hand side for the deviation p'
 /// from `p_h` (see the module docs; `p_h` is computed here when gravity is on and left untouched
 /// otherwise) and the outlet Dirichlet profile `p_out` (one per row).
-pub fn assemble(inp: &PressureInputs<'_>, a: &mut CsrMatrix, rhs: &mut [f64], p_out: &mut [f64], p_h: &mut [f64]) {
+pub fn assemble(
+    inp: &PressureInputs<'_>,
+    a: &mut CsrMatrix,
+    rhs: &mut [f64],
+    p_out: &mut [f64],
+    p_h: &mut [f64],
+) {
     let g = inp.grid;
     let (nx, ny) = (g.nx, g.ny);
     let (rx, ry) = (g.dy / g.dx, g.dx / g.dy);
@@ -128,7 +138,15 @@ pub fn assemble(inp: &PressureInputs<'_>, a: &mut CsrMatrix, rhs: &mut [f64], p_
 /// positive along +x) and `qy` (y-faces, positive up), both total volume fluxes through the face
 /// (nondimensional). Writes the full pressure into `p` and the inlet boundary pressure of every
 /// row into `p_in`.
-pub fn face_fluxes(inp: &PressureInputs<'_>, pd: &[f64], p_h: &[f64], p: &mut [f64], qx: &mut [f64], qy: &mut [f64], p_in: &mut [f64]) {
+pub fn face_fluxes(
+    inp: &PressureInputs<'_>,
+    pd: &[f64],
+    p_h: &[f64],
+    p: &mut [f64],
+    qx: &mut [f64],
+    qy: &mut [f64],
+    p_in: &mut [f64],
+) {
     let g = inp.grid;
     let (nx, ny) = (g.nx, g.ny);
     let (rx, ry) = (g.dy / g.dx, g.dx / g.dy);

@@ -128,7 +128,11 @@ impl Transport {
             for i in 1..nx {
                 let q = s.qx[fr + i];
                 let (kl, kr) = (r + i - 1, r + i);
-                let cf = if q >= 0.0 { c[kl] + 0.5 * self.sx[kl] } else { c[kr] - 0.5 * self.sx[kr] };
+                let cf = if q >= 0.0 {
+                    c[kl] + 0.5 * self.sx[kl]
+                } else {
+                    c[kr] - 0.5 * self.sx[kr]
+                };
                 self.fx[fr + i] = q * cf;
             }
             // Outlet: zero-gradient, so the boundary value is the last cell's.
@@ -154,8 +158,16 @@ impl Transport {
             // Godunov flux of F(C) = -v_St w dx C f(C) (positive up) between the states below (lo)
             // and above (hi) each interior face; C f(C) is unimodal with its maximum at cstar.
             let range = nx..ny * nx;
-            st.law.hindrance(&self.ylo[range.clone()], s.cmax, &mut self.flo[range.clone()]);
-            st.law.hindrance(&self.yhi[range.clone()], s.cmax, &mut self.fhi[range.clone()]);
+            st.law.hindrance(
+                &self.ylo[range.clone()],
+                s.cmax,
+                &mut self.flo[range.clone()],
+            );
+            st.law.hindrance(
+                &self.yhi[range.clone()],
+                s.cmax,
+                &mut self.fhi[range.clone()],
+            );
             let mut gstar = [0.0];
             st.law.hindrance(&[st.cstar], s.cmax, &mut gstar);
             let gstar = st.cstar * gstar[0];
@@ -165,11 +177,19 @@ impl Transport {
                 let coef = st.coef[f];
                 let (gmin, gmax) = {
                     let (lo, hi) = if a <= b { (a, b) } else { (b, a) };
-                    let gmax = if lo <= st.cstar && st.cstar <= hi { gstar } else { ga.max(gb) };
+                    let gmax = if lo <= st.cstar && st.cstar <= hi {
+                        gstar
+                    } else {
+                        ga.max(gb)
+                    };
                     (ga.min(gb), gmax)
                 };
                 // Downward settling (coef > 0): min of F is -coef max G over [a, b] when a <= b.
-                let g = if (a <= b) == (coef >= 0.0) { gmax } else { gmin };
+                let g = if (a <= b) == (coef >= 0.0) {
+                    gmax
+                } else {
+                    gmin
+                };
                 self.fy[f] -= coef * g;
             }
         }
@@ -200,7 +220,13 @@ impl Transport {
     /// scaled fluxes are checked again, so the packed front grows upstream. A cell revisited more
     /// than `MAX_VISITS` times (a circulation loop converging geometrically) has its inflow closed
     /// entirely, which ends the loop: with no inflow it can only lose particles.
-    pub fn limit_packing(&mut self, g: &Grid, m: &[f64], cap: &[f64], dt: f64) -> Result<(), String> {
+    pub fn limit_packing(
+        &mut self,
+        g: &Grid,
+        m: &[f64],
+        cap: &[f64],
+        dt: f64,
+    ) -> Result<(), String> {
         let n = g.cells();
         let a_dt = g.area() / dt;
         self.stack.clear();
@@ -222,11 +248,17 @@ impl Transport {
                 return Err("the packing limiter did not settle".into());
             }
             let (inflow, outflow) = self.in_out(g, k);
-            if m[k] + (inflow - outflow) / a_dt <= cap[k] * (1.0 + 4.0 * f64::EPSILON) || inflow <= 0.0 {
+            if m[k] + (inflow - outflow) / a_dt <= cap[k] * (1.0 + 4.0 * f64::EPSILON)
+                || inflow <= 0.0
+            {
                 continue;
             }
             self.visits[k] = self.visits[k].saturating_add(1);
-            let theta = if self.visits[k] > MAX_VISITS { 0.0 } else { (((cap[k] - m[k]) * a_dt + outflow) / inflow).clamp(0.0, 1.0) };
+            let theta = if self.visits[k] > MAX_VISITS {
+                0.0
+            } else {
+                (((cap[k] - m[k]) * a_dt + outflow) / inflow).clamp(0.0, 1.0)
+            };
             self.limited += 1;
             let (i, j) = (k % nx, k / nx);
             let push = |d: Option<usize>, stack: &mut Vec<usize>, queued: &mut Vec<bool>| {
@@ -245,7 +277,11 @@ impl Transport {
             let fr = g.xface(i + 1, j);
             if self.fx[fr] < 0.0 {
                 self.fx[fr] *= theta;
-                push((i + 1 < nx).then(|| k + 1), &mut self.stack, &mut self.queued);
+                push(
+                    (i + 1 < nx).then(|| k + 1),
+                    &mut self.stack,
+                    &mut self.queued,
+                );
             }
             let fb = g.yface(i, j);
             if self.fy[fb] > 0.0 {
@@ -255,7 +291,11 @@ impl Transport {
             let ft = g.yface(i, j + 1);
             if self.fy[ft] < 0.0 {
                 self.fy[ft] *= theta;
-                push((j + 1 < g.ny).then(|| k + nx), &mut self.stack, &mut self.queued);
+                push(
+                    (j + 1 < g.ny).then(|| k + nx),
+                    &mut self.stack,
+                    &mut self.queued,
+                );
             }
         }
         Ok(())
@@ -264,13 +304,22 @@ impl Transport {
     /// m_out = m + dt * (divergence of the current fluxes) / area; returns (inlet, outlet) particle
     /// fluxes of this stage. Values are clipped to [0, cap] only at round-off level; any clipped
     /// mass shows in the mass balance.
-    pub fn apply(&self, g: &Grid, m: &[f64], cap: &[f64], dt: f64, m_out: &mut [f64]) -> (f64, f64) {
+    pub fn apply(
+        &self,
+        g: &Grid,
+        m: &[f64],
+        cap: &[f64],
+        dt: f64,
+        m_out: &mut [f64],
+    ) -> (f64, f64) {
         let (nx, ny) = (g.nx, g.ny);
         let s = dt / g.area();
         for j in 0..ny {
             for i in 0..nx {
                 let k = g.cell(i, j);
-                let div = self.fx[g.xface(i, j)] - self.fx[g.xface(i + 1, j)] + self.fy[g.yface(i, j)] - self.fy[g.yface(i, j + 1)];
+                let div = self.fx[g.xface(i, j)] - self.fx[g.xface(i + 1, j)]
+                    + self.fy[g.yface(i, j)]
+                    - self.fy[g.yface(i, j + 1)];
                 m_out[k] = (m[k] + s * div).clamp(0.0, cap[k]);
             }
         }

@@ -30,9 +30,15 @@ impl LinearSolverSpec for Cholesky {
     }
     fn build(&self, a: &CsrMatrix) -> Result<Box<dyn LinearSolver>, String> {
         let view = a.as_faer()?;
-        let symbolic = factorize_symbolic_cholesky(view.symbolic(), Side::Lower, Default::default(), Default::default())
-            .map_err(|e| format!("symbolic analysis failed: {e:?}"))?;
-        let factor_req = symbolic.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default());
+        let symbolic = factorize_symbolic_cholesky(
+            view.symbolic(),
+            Side::Lower,
+            Default::default(),
+            Default::default(),
+        )
+        .map_err(|e| format!("symbolic analysis failed: {e:?}"))?;
+        let factor_req =
+            symbolic.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default());
         let solve_req = symbolic.solve_in_place_scratch::<f64>(1, Par::Seq);
         Ok(Box::new(CholeskySolver {
             values: vec![0.0; symbolic.len_val()],
@@ -111,21 +117,30 @@ impl LinearSolverSpec for Lu {
     fn build(&self, a: &CsrMatrix) -> Result<Box<dyn LinearSolver>, String> {
         let symbolic = faer::sparse::linalg::solvers::SymbolicLu::try_new(a.as_faer()?.symbolic())
             .map_err(|e| format!("symbolic LU failed: {e:?}"))?;
-        Ok(Box::new(LuSolver { symbolic, lu: None, setup_s: 0.0 }))
+        Ok(Box::new(LuSolver {
+            symbolic,
+            lu: None,
+            setup_s: 0.0,
+        }))
     }
 }
 
 impl LinearSolver for LuSolver {
     fn setup(&mut self, a: &CsrMatrix) -> Result<(), String> {
         let view = a.as_faer()?;
-        let (lu, t) = timed(|| faer::sparse::linalg::solvers::Lu::try_new_with_symbolic(self.symbolic.clone(), view));
+        let (lu, t) = timed(|| {
+            faer::sparse::linalg::solvers::Lu::try_new_with_symbolic(self.symbolic.clone(), view)
+        });
         self.setup_s += t;
         self.lu = Some(lu.map_err(|e| format!("LU factorisation failed: {e:?}"))?);
         Ok(())
     }
     fn solve(&mut self, a: &CsrMatrix, b: &[f64], x: &mut [f64]) -> Result<SolveStats, String> {
         use faer::prelude::Solve;
-        let lu = self.lu.as_ref().ok_or("solve called before a successful setup")?;
+        let lu = self
+            .lu
+            .as_ref()
+            .ok_or("solve called before a successful setup")?;
         let ((), solve_s) = timed(|| {
             x.copy_from_slice(b);
             lu.solve_in_place(MatMut::from_column_major_slice_mut(x, a.n, 1));

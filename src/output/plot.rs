@@ -14,7 +14,11 @@ static FONT: Once = Once::new();
 /// Registers the shipped font under "sans-serif" (once per process).
 pub fn register_font() {
     FONT.call_once(|| {
-        let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, include_bytes!("DejaVuSans.ttf"));
+        let _ = plotters::style::register_font(
+            "sans-serif",
+            FontStyle::Normal,
+            include_bytes!("DejaVuSans.ttf"),
+        );
     });
 }
 
@@ -24,9 +28,17 @@ fn plot_err(path: &Path, e: impl std::fmt::Display) -> Error {
 
 /// The "jet" colour map on [0, 1].
 pub fn jet(t: f64) -> RGBColor {
-    let t = if t.is_finite() { t.clamp(0.0, 1.0) } else { 0.0 };
+    let t = if t.is_finite() {
+        t.clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
     let f = |x: f64| (1.5 - (4.0 * t - x).abs()).clamp(0.0, 1.0);
-    RGBColor((255.0 * f(3.0)) as u8, (255.0 * f(2.0)) as u8, (255.0 * f(1.0)) as u8)
+    RGBColor(
+        (255.0 * f(3.0)) as u8,
+        (255.0 * f(2.0)) as u8,
+        (255.0 * f(1.0)) as u8,
+    )
 }
 
 /// A cell field on an nx x ny grid covering [0, lx] x [0, ly] (metres), as a map with a colour bar
@@ -54,7 +66,10 @@ pub struct FieldMap<'a> {
 pub fn write_field_map(map: &FieldMap<'_>, path: &Path) -> Result<()> {
     register_font();
     let tmp = temp_path(path);
-    let (w_px, map_h) = (1200u32, (1000.0 * map.ly / map.lx).clamp(150.0, 700.0) as u32);
+    let (w_px, map_h) = (
+        1200u32,
+        (1000.0 * map.ly / map.lx).clamp(150.0, 700.0) as u32,
+    );
     let h_px = map_h + 140;
     {
         let root = BitMapBackend::new(&tmp, (w_px, h_px)).into_drawing_area();
@@ -83,7 +98,13 @@ pub fn write_field_map(map: &FieldMap<'_>, path: &Path) -> Result<()> {
                 (0..map.nx).map(move |i| {
                     let v = map.values[j * map.nx + i];
                     let c = jet((v - lo) / span);
-                    Rectangle::new([(i as f64 * dx, j as f64 * dy), ((i + 1) as f64 * dx, (j + 1) as f64 * dy)], c.filled())
+                    Rectangle::new(
+                        [
+                            (i as f64 * dx, j as f64 * dy),
+                            ((i + 1) as f64 * dx, (j + 1) as f64 * dy),
+                        ],
+                        c.filled(),
+                    )
                 })
             }))
             .map_err(|e| plot_err(path, e))?;
@@ -104,8 +125,14 @@ pub fn write_field_map(map: &FieldMap<'_>, path: &Path) -> Result<()> {
             .map_err(|e| plot_err(path, e))?;
         let nb = 200;
         cb.draw_series((0..nb).map(|k| {
-            let (a, b) = (lo + span * k as f64 / nb as f64, lo + span * (k + 1) as f64 / nb as f64);
-            Rectangle::new([(0.0, a), (1.0, b)], jet((k as f64 + 0.5) / nb as f64).filled())
+            let (a, b) = (
+                lo + span * k as f64 / nb as f64,
+                lo + span * (k + 1) as f64 / nb as f64,
+            );
+            Rectangle::new(
+                [(0.0, a), (1.0, b)],
+                jet((k as f64 + 0.5) / nb as f64).filled(),
+            )
         }))
         .map_err(|e| plot_err(path, e))?;
         root.present().map_err(|e| plot_err(path, e))?;
@@ -122,11 +149,28 @@ pub struct Series {
 }
 
 /// A line plot with optional log axes, written atomically.
-pub fn write_line_plot(title: &str, xlabel: &str, ylabel: &str, series: &[Series], log: (bool, bool), path: &Path) -> Result<()> {
+pub fn write_line_plot(
+    title: &str,
+    xlabel: &str,
+    ylabel: &str,
+    series: &[Series],
+    log: (bool, bool),
+    path: &Path,
+) -> Result<()> {
     register_font();
     let tmp = temp_path(path);
-    let pts = series.iter().flat_map(|s| s.points.iter()).filter(|(x, y)| x.is_finite() && y.is_finite() && (!log.0 || *x > 0.0) && (!log.1 || *y > 0.0));
-    let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+    let pts = series
+        .iter()
+        .flat_map(|s| s.points.iter())
+        .filter(|(x, y)| {
+            x.is_finite() && y.is_finite() && (!log.0 || *x > 0.0) && (!log.1 || *y > 0.0)
+        });
+    let (mut x0, mut x1, mut y0, mut y1) = (
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+    );
     for &(x, y) in pts {
         x0 = x0.min(x);
         x1 = x1.max(x);
@@ -140,7 +184,11 @@ pub fn write_line_plot(title: &str, xlabel: &str, ylabel: &str, series: &[Series
         if lg {
             (a / 1.5, b * 1.5)
         } else {
-            let d = if b > a { 0.05 * (b - a) } else { 0.5 * a.abs().max(1.0) };
+            let d = if b > a {
+                0.05 * (b - a)
+            } else {
+                0.5 * a.abs().max(1.0)
+            };
             (a - d, b + d)
         }
     };
@@ -158,16 +206,31 @@ pub fn write_line_plot(title: &str, xlabel: &str, ylabel: &str, series: &[Series
                     .y_label_area_size(70)
                     .build_cartesian_2d($xr, $yr)
                     .map_err(|e| plot_err(path, e))?;
-                chart.configure_mesh().x_desc(xlabel).y_desc(ylabel).label_style(("sans-serif", 14)).draw().map_err(|e| plot_err(path, e))?;
+                chart
+                    .configure_mesh()
+                    .x_desc(xlabel)
+                    .y_desc(ylabel)
+                    .label_style(("sans-serif", 14))
+                    .draw()
+                    .map_err(|e| plot_err(path, e))?;
                 for (k, s) in series.iter().enumerate() {
                     let color = Palette99::pick(k).to_rgba();
-                    let pts: Vec<(f64, f64)> = s.points.iter().copied().filter(|(x, y)| x.is_finite() && y.is_finite()).collect();
+                    let pts: Vec<(f64, f64)> = s
+                        .points
+                        .iter()
+                        .copied()
+                        .filter(|(x, y)| x.is_finite() && y.is_finite())
+                        .collect();
                     chart
                         .draw_series(LineSeries::new(pts.clone(), color.stroke_width(2)))
                         .map_err(|e| plot_err(path, e))?
                         .label(s.name.as_str())
-                        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
-                    chart.draw_series(pts.into_iter().map(|p| Circle::new(p, 4, color.filled()))).map_err(|e| plot_err(path, e))?;
+                        .legend(move |(x, y)| {
+                            PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
+                        });
+                    chart
+                        .draw_series(pts.into_iter().map(|p| Circle::new(p, 4, color.filled())))
+                        .map_err(|e| plot_err(path, e))?;
                 }
                 chart
                     .configure_series_labels()

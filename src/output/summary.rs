@@ -87,8 +87,14 @@ impl Summary {
         let n = sim.c.len() as f64;
         Summary {
             scene: sim.scene.name.clone(),
-            pressure_drop: PressureDrop { dimensionless: dp, pa: dp * sim.scales.pressure },
-            mass_balance: MassBlock { relative_error: sim.mass.relative_error(), terms: sim.mass },
+            pressure_drop: PressureDrop {
+                dimensionless: dp,
+                pa: dp * sim.scales.pressure,
+            },
+            mass_balance: MassBlock {
+                relative_error: sim.mass.relative_error(),
+                terms: sim.mass,
+            },
             steps: sim.step,
             wall_time_s,
             time_per_phase_s: sim.times,

@@ -25,7 +25,9 @@ fn default_k() -> f64 {
 
 impl Default for AllenNewton {
     fn default() -> Self {
-        Self { coefficient: default_k() }
+        Self {
+            coefficient: default_k(),
+        }
     }
 }
 
@@ -74,7 +76,11 @@ impl Rheology for Keck {
     fn relative_viscosity(&self, c: &[f64], cmax: f64, out: &mut [f64]) {
         for (o, &c) in out.iter_mut().zip(c) {
             let r = 1.0 - c / cmax;
-            *o = if r > 0.0 { (1.0 + 1.25 * c / r).powi(2) } else { f64::INFINITY };
+            *o = if r > 0.0 {
+                (1.0 + 1.25 * c / r).powi(2)
+            } else {
+                f64::INFINITY
+            };
         }
     }
 }
@@ -101,7 +107,13 @@ mod tests {
     use super::*;
 
     fn ctx(d: f64, rho_p: f64, mu: f64) -> SettlingContext {
-        SettlingContext { diameter: d, particle_density: rho_p, fluid_density: 1000.0, fluid_viscosity: mu, gravity: 9.81 }
+        SettlingContext {
+            diameter: d,
+            particle_density: rho_p,
+            fluid_density: 1000.0,
+            fluid_viscosity: mu,
+            gravity: 9.81,
+        }
     }
 
     #[test]

@@ -20,7 +20,9 @@ fn default_intrinsic() -> f64 {
 
 impl Default for Mooney {
     fn default() -> Self {
-        Self { intrinsic_viscosity: default_intrinsic() }
+        Self {
+            intrinsic_viscosity: default_intrinsic(),
+        }
     }
 }
 
@@ -29,7 +31,11 @@ impl Rheology for Mooney {
     fn relative_viscosity(&self, c: &[f64], cmax: f64, out: &mut [f64]) {
         for (o, &c) in out.iter_mut().zip(c) {
             let r = 1.0 - c / cmax;
-            *o = if r > 0.0 { (self.intrinsic_viscosity * c / r).exp() } else { f64::INFINITY };
+            *o = if r > 0.0 {
+                (self.intrinsic_viscosity * c / r).exp()
+            } else {
+                f64::INFINITY
+            };
         }
     }
     fn prepare(&mut self) -> Result<(), proppant::ParamError> {
@@ -43,7 +49,10 @@ proppant::register_closure!(
     Mooney,
     "mooney",
     "mu_m / mu = exp([eta] C / (1 - C/C_max)) (Mooney 1951)",
-    [("intrinsic_viscosity", "[eta]: intrinsic viscosity, 2.5 for spheres [-]")]
+    [(
+        "intrinsic_viscosity",
+        "[eta]: intrinsic viscosity, 2.5 for spheres [-]"
+    )]
 );
 
 #[cfg(test)]
@@ -63,7 +72,9 @@ mod tests {
 
     #[test]
     fn negative_intrinsic_viscosity_is_rejected() {
-        let mut m = Mooney { intrinsic_viscosity: -1.0 };
+        let mut m = Mooney {
+            intrinsic_viscosity: -1.0,
+        };
         assert_eq!(m.prepare().unwrap_err().key, "intrinsic_viscosity");
     }
 }

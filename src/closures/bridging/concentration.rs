@@ -22,7 +22,10 @@ fn default_reference() -> f64 {
 
 impl Default for Concentration {
     fn default() -> Self {
-        Self { factor: default_factor(), reference_concentration: default_reference() }
+        Self {
+            factor: default_factor(),
+            reference_concentration: default_reference(),
+        }
     }
 }
 
@@ -49,7 +52,13 @@ crate::register_closure!(
     "concentration",
     "B = 1 if w* > min[b, 1 + C/C_ref (b - 1)] d (Gruesbeck-Collins, Mack-Warpinski)",
     [
-        ("factor", "b: critical aperture over diameter at high concentration [-]"),
-        ("reference_concentration", "C_ref: concentration at which w_crit reaches b d [-]")
+        (
+            "factor",
+            "b: critical aperture over diameter at high concentration [-]"
+        ),
+        (
+            "reference_concentration",
+            "C_ref: concentration at which w_crit reaches b d [-]"
+        )
     ]
 );

@@ -15,7 +15,9 @@ pub struct Kinematic {
 
 impl Default for Kinematic {
     fn default() -> Self {
-        Self { factor: default_factor() }
+        Self {
+            factor: default_factor(),
+        }
     }
 }
 

@@ -18,4 +18,11 @@ impl BridgingCriterion for NoBridging {
     }
 }
 
-crate::register_closure!(Kind::Bridging, dyn BridgingCriterion, NoBridging, "none", "B = 1 (particles never bridge)", []);
+crate::register_closure!(
+    Kind::Bridging,
+    dyn BridgingCriterion,
+    NoBridging,
+    "none",
+    "B = 1 (particles never bridge)",
+    []
+);

@@ -29,7 +29,11 @@ fn default_vcrit() -> f64 {
 
 impl Default for VelocityWindow {
     fn default() -> Self {
-        Self { factor: default_factor(), upper: default_upper(), critical_speed: default_vcrit() }
+        Self {
+            factor: default_factor(),
+            upper: default_upper(),
+            critical_speed: default_vcrit(),
+        }
     }
 }
 
@@ -39,7 +43,8 @@ impl BridgingCriterion for VelocityWindow {
         let inv_d = 1.0 / f.diameter;
         for ((o, &w), &v) in out.iter_mut().zip(f.width).zip(f.speed) {
             let r = w * inv_d;
-            let moves = r > self.upper || (r > self.factor && v > self.critical_speed * (1.0 - 2.0 * (r - self.factor)));
+            let moves = r > self.upper
+                || (r > self.factor && v > self.critical_speed * (1.0 - 2.0 * (r - self.factor)));
             *o = if moves { 1.0 } else { 0.0 };
         }
     }
@@ -47,7 +52,13 @@ impl BridgingCriterion for VelocityWindow {
         crate::error::positive("factor", self.factor)?;
         crate::error::positive("critical_speed", self.critical_speed)?;
         if !(self.upper.is_finite() && self.upper > self.factor) {
-            return Err(crate::ParamError::new("upper", format!("expected a number > factor = {}, got {}", self.factor, self.upper)));
+            return Err(crate::ParamError::new(
+                "upper",
+                format!(
+                    "expected a number > factor = {}, got {}",
+                    self.factor, self.upper
+                ),
+            ));
         }
         Ok(())
     }
@@ -60,8 +71,17 @@ crate::register_closure!(
     "velocity_window",
     "B = 1 if w* > 3d, or b d < w* <= 3d and |v| > v_crit0 (1 - 2(w*/d - b)) (paper eq. Bridg_Sim)",
     [
-        ("factor", "b: lower edge of the window, aperture over diameter [-]"),
-        ("upper", "upper edge of the window, aperture over diameter [-]"),
-        ("critical_speed", "v_crit0: critical speed at w* = b d [m/s]")
+        (
+            "factor",
+            "b: lower edge of the window, aperture over diameter [-]"
+        ),
+        (
+            "upper",
+            "upper edge of the window, aperture over diameter [-]"
+        ),
+        (
+            "critical_speed",
+            "v_crit0: critical speed at w* = b d [m/s]"
+        )
     ]
 );

@@ -18,7 +18,9 @@ fn default_cl() -> f64 {
 
 impl Default for Carter {
     fn default() -> Self {
-        Self { coefficient: default_cl() }
+        Self {
+            coefficient: default_cl(),
+        }
     }
 }
 
@@ -26,7 +28,11 @@ impl Default for Carter {
 impl LeakOff for Carter {
     fn velocity(&self, t: f64, exposure: &[f64], out: &mut [f64]) {
         for (o, &te) in out.iter_mut().zip(exposure) {
-            *o = if t > te { self.coefficient / (t - te).sqrt() } else { 0.0 };
+            *o = if t > te {
+                self.coefficient / (t - te).sqrt()
+            } else {
+                0.0
+            };
         }
     }
     fn prepare(&mut self) -> Result<(), crate::ParamError> {

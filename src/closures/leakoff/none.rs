@@ -18,4 +18,11 @@ impl LeakOff for NoLeakOff {
     }
 }
 
-crate::register_closure!(Kind::Leakoff, dyn LeakOff, NoLeakOff, "none", "v_l = 0 (impermeable walls)", []);
+crate::register_closure!(
+    Kind::Leakoff,
+    dyn LeakOff,
+    NoLeakOff,
+    "none",
+    "v_l = 0 (impermeable walls)",
+    []
+);

@@ -21,7 +21,9 @@ fn default_k() -> f64 {
 
 impl Default for KozenyCarman {
     fn default() -> Self {
-        Self { kozeny_constant: default_k() }
+        Self {
+            kozeny_constant: default_k(),
+        }
     }
 }
 
@@ -34,8 +36,16 @@ impl KozenyCarman {
 
 #[typetag::serde(name = "kozeny_carman")]
 impl PackedBed for KozenyCarman {
-    fn mobility(&self, ctx: &PackingContext, rheology: &dyn Rheology, w: &[f64], c: &[f64], out: &mut [f64]) {
-        let k = self.permeability(ctx.diameter, ctx.max_concentration) / (ctx.width_scale * ctx.width_scale);
+    fn mobility(
+        &self,
+        ctx: &PackingContext,
+        rheology: &dyn Rheology,
+        w: &[f64],
+        c: &[f64],
+        out: &mut [f64],
+    ) {
+        let k = self.permeability(ctx.diameter, ctx.max_concentration)
+            / (ctx.width_scale * ctx.width_scale);
         rheology.relative_viscosity(c, ctx.max_concentration, out);
         for (o, &w) in out.iter_mut().zip(w) {
             *o = (w * w * w / (12.0 * *o)).max(w * k);

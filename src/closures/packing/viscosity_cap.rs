@@ -21,15 +21,28 @@ fn default_eps() -> f64 {
 
 impl Default for ViscosityCap {
     fn default() -> Self {
-        Self { epsilon: default_eps() }
+        Self {
+            epsilon: default_eps(),
+        }
     }
 }
 
 #[typetag::serde(name = "viscosity_cap")]
 impl PackedBed for ViscosityCap {
-    fn mobility(&self, ctx: &PackingContext, rheology: &dyn Rheology, w: &[f64], c: &[f64], out: &mut [f64]) {
+    fn mobility(
+        &self,
+        ctx: &PackingContext,
+        rheology: &dyn Rheology,
+        w: &[f64],
+        c: &[f64],
+        out: &mut [f64],
+    ) {
         let mut cap = [0.0];
-        rheology.relative_viscosity(&[ctx.max_concentration * (1.0 - self.epsilon)], ctx.max_concentration, &mut cap);
+        rheology.relative_viscosity(
+            &[ctx.max_concentration * (1.0 - self.epsilon)],
+            ctx.max_concentration,
+            &mut cap,
+        );
         rheology.relative_viscosity(c, ctx.max_concentration, out);
         for (o, &w) in out.iter_mut().zip(w) {
             *o = w * w * w / (12.0 * o.min(cap[0]));
@@ -37,7 +50,10 @@ impl PackedBed for ViscosityCap {
     }
     fn prepare(&mut self) -> Result<(), crate::ParamError> {
         if !(self.epsilon.is_finite() && self.epsilon > 0.0 && self.epsilon < 1.0) {
-            return Err(crate::ParamError::new("epsilon", format!("expected a number in (0, 1), got {}", self.epsilon)));
+            return Err(crate::ParamError::new(
+                "epsilon",
+                format!("expected a number in (0, 1), got {}", self.epsilon),
+            ));
         }
         Ok(())
     }

@@ -25,7 +25,9 @@ fn default_beta() -> f64 {
 
 impl Default for Krieger {
     fn default() -> Self {
-        Self { exponent: default_beta() }
+        Self {
+            exponent: default_beta(),
+        }
     }
 }
 

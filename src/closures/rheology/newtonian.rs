@@ -18,4 +18,11 @@ impl Rheology for Newtonian {
     }
 }
 
-crate::register_closure!(Kind::Rheology, dyn Rheology, Newtonian, "newtonian", "mu_m / mu = 1", []);
+crate::register_closure!(
+    Kind::Rheology,
+    dyn Rheology,
+    Newtonian,
+    "newtonian",
+    "mu_m / mu = 1",
+    []
+);

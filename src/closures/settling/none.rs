@@ -21,4 +21,11 @@ impl SettlingLaw for NoSettling {
     }
 }
 
-crate::register_closure!(Kind::Settling, dyn SettlingLaw, NoSettling, "none", "v_s = 0 (no settling)", []);
+crate::register_closure!(
+    Kind::Settling,
+    dyn SettlingLaw,
+    NoSettling,
+    "none",
+    "v_s = 0 (no settling)",
+    []
+);

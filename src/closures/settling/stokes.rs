@@ -39,14 +39,19 @@ fn default_k() -> f64 {
 
 impl Default for Stokes {
     fn default() -> Self {
-        Self { hindrance: Hindrance::RichardsonZaki, exponent: default_n(), coefficient: default_k() }
+        Self {
+            hindrance: Hindrance::RichardsonZaki,
+            exponent: default_n(),
+            coefficient: default_k(),
+        }
     }
 }
 
 #[typetag::serde(name = "stokes")]
 impl SettlingLaw for Stokes {
     fn terminal_velocity(&self, c: &SettlingContext) -> f64 {
-        c.diameter * c.diameter * (c.particle_density - c.fluid_density) * c.gravity / (18.0 * c.fluid_viscosity)
+        c.diameter * c.diameter * (c.particle_density - c.fluid_density) * c.gravity
+            / (18.0 * c.fluid_viscosity)
     }
     fn hindrance(&self, c: &[f64], cmax: f64, out: &mut [f64]) {
         match self.hindrance {

@@ -22,7 +22,10 @@ fn default_edge() -> f64 {
 
 impl Default for Elliptic {
     fn default() -> Self {
-        Self { outlet_ratio: default_outlet_ratio(), edge_ratio: default_edge() }
+        Self {
+            outlet_ratio: default_outlet_ratio(),
+            edge_ratio: default_edge(),
+        }
     }
 }
 
@@ -50,6 +53,9 @@ crate::register_closure!(
     "w = ((w1 - 1) x + 1)(w2 + sqrt(1 - ((2y - h)/h)^2)) (paper, elliptic channel)",
     [
         ("outlet_ratio", "w1: outlet over inlet aperture [-]"),
-        ("edge_ratio", "w2: aperture at the top and bottom edges over the taper [-]")
+        (
+            "edge_ratio",
+            "w2: aperture at the top and bottom edges over the taper [-]"
+        )
     ]
 );

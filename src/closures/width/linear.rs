@@ -15,7 +15,9 @@ pub struct Linear {
 
 impl Default for Linear {
     fn default() -> Self {
-        Self { outlet_ratio: default_outlet_ratio() }
+        Self {
+            outlet_ratio: default_outlet_ratio(),
+        }
     }
 }
 

@@ -28,7 +28,10 @@ impl Table {
     /// Parses the CSV text (see the type's docs).
     pub fn parse(text: &str) -> Result<(Vec<f64>, Vec<f64>, Vec<f64>), String> {
         let mut rows = Vec::new();
-        let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty());
+        let mut lines = text
+            .lines()
+            .enumerate()
+            .filter(|(_, l)| !l.trim().is_empty());
         match lines.next() {
             Some((_, h)) if h.replace(' ', "") == "x,y,w" => {}
             _ => return Err("the first line must be the header `x,y,w`".into()),
@@ -47,7 +50,11 @@ impl Table {
                     .ok_or_else(|| format!("line {}: `{s}` is not a finite number", n + 1))?;
             }
             if v[2] <= 0.0 {
-                return Err(format!("line {}: aperture must be > 0, got {}", n + 1, v[2]));
+                return Err(format!(
+                    "line {}: aperture must be > 0, got {}",
+                    n + 1,
+                    v[2]
+                ));
             }
             rows.push(v);
         }
@@ -89,7 +96,8 @@ impl Table {
         let (j, sy) = locate(&self.ys, y);
         let n = self.xs.len();
         let w = |i: usize, j: usize| self.ws[j * n + i];
-        (1.0 - sy) * ((1.0 - sx) * w(i, j) + sx * w(i + 1, j)) + sy * ((1.0 - sx) * w(i, j + 1) + sx * w(i + 1, j + 1))
+        (1.0 - sy) * ((1.0 - sx) * w(i, j) + sx * w(i + 1, j))
+            + sy * ((1.0 - sx) * w(i, j + 1) + sx * w(i + 1, j + 1))
     }
 }
 
@@ -102,9 +110,11 @@ impl WidthField for Table {
     }
     fn prepare(&mut self, base_dir: &Path) -> Result<(), ParamError> {
         let path = base_dir.join(&self.file);
-        let text = std::fs::read_to_string(&path)
-            .map_err(|e| ParamError::new("file", format!("cannot read `{}`: {e}", path.display())))?;
-        let (xs, ys, ws) = Self::parse(&text).map_err(|e| ParamError::new("file", format!("`{}`: {e}", path.display())))?;
+        let text = std::fs::read_to_string(&path).map_err(|e| {
+            ParamError::new("file", format!("cannot read `{}`: {e}", path.display()))
+        })?;
+        let (xs, ys, ws) = Self::parse(&text)
+            .map_err(|e| ParamError::new("file", format!("`{}`: {e}", path.display())))?;
         self.xs = xs;
         self.ys = ys;
         self.ws = ws;
@@ -118,5 +128,8 @@ crate::register_closure!(
     Table,
     "table",
     "w from a CSV map `x,y,w` [m], bilinear interpolation",
-    [("file", "CSV file with header x,y,w, metres, relative to the scene file")]
+    [(
+        "file",
+        "CSV file with header x,y,w, metres, relative to the scene file"
+    )]
 );

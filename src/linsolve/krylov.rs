@@ -1,0 +1,523 @@
+//! Krylov solvers with a separate preconditioner (as PETSc's KSP x PC): CG for the SPD pressure
+//! matrix, BiCGStab (the paper's choice) and restarted GMRES. All warm-start from the given x and
+//! stop on ||b - A x|| <= rtol ||b||; not converging within `max_iterations` is an error.
+
+use serde::{Deserialize, Serialize};
+
+use super::{
+    Converged, CsrMatrix, Ic0, LinearSolver, LinearSolverSpec, Preconditioner, PreconditionerSpec,
+    SolveStats, dot, timed,
+};
+use crate::ParamError;
+use crate::registry::Kind;
+
+fn default_rtol() -> f64 {
+    1e-10
+}
+fn default_max_it() -> usize {
+    5000
+}
+fn default_pc() -> Box<dyn PreconditionerSpec> {
+    Box::new(Ic0::default())
+}
+fn default_restart() -> usize {
+    30
+}
+
+fn check(rtol: f64, max_it: usize) -> Result<(), ParamError> {
+    if !(rtol.is_finite() && rtol > 0.0 && rtol < 1.0) {
+        return Err(ParamError::new(
+            "rtol",
+            format!("expected a number in (0, 1), got {rtol}"),
+        ));
+    }
+    if max_it == 0 {
+        return Err(ParamError::new(
+            "max_iterations",
+            "expected an integer >= 1, got 0",
+        ));
+    }
+    Ok(())
+}
+
+fn norm(a: &[f64]) -> f64 {
+    dot(a, a).sqrt()
+}
+
+/// Preconditioned conjugate gradients (SPD matrices, SPD preconditioners).
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Cg {
+    /// Relative residual tolerance ||b - A x|| / ||b||.
+    #[serde(default = "default_rtol")]
+    pub rtol: f64,
+    /// Iteration limit (not converging is an error).
+    #[serde(default = "default_max_it")]
+    pub max_iterations: usize,
+    /// Preconditioner (`[linear_solver.preconditioner] type = ...`).
+    #[serde(default = "default_pc")]
+    pub preconditioner: Box<dyn PreconditionerSpec>,
+}
+
+/// BiCGStab (van der Vorst), right-preconditioned; the paper's solver.
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BiCgStab {
+    /// Relative residual tolerance.
+    #[serde(default = "default_rtol")]
+    pub rtol: f64,
+    /// Iteration limit.
+    #[serde(default = "default_max_it")]
+    pub max_iterations: usize,
+    /// Preconditioner.
+    #[serde(default = "default_pc")]
+    pub preconditioner: Box<dyn PreconditionerSpec>,
+}
+
+/// Restarted GMRES(m), right-preconditioned, modified Gram-Schmidt with Givens rotations.
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Gmres {
+    /// Relative residual tolerance.
+    #[serde(default = "default_rtol")]
+    pub rtol: f64,
+    /// Iteration limit (total inner iterations).
+    #[serde(default = "default_max_it")]
+    pub max_iterations: usize,
+    /// Restart length m.
+    #[serde(default = "default_restart")]
+    pub restart: usize,
+    /// Preconditioner.
+    #[serde(default = "default_pc")]
+    pub preconditioner: Box<dyn PreconditionerSpec>,
+}
+
+impl Default for Cg {
+    fn default() -> Self {
+        Self {
+            rtol: default_rtol(),
+            max_iterations: default_max_it(),
+            preconditioner: default_pc(),
+        }
+    }
+}
+impl Default for BiCgStab {
+    fn default() -> Self {
+        Self {
+            rtol: default_rtol(),
+            max_iterations: default_max_it(),
+            preconditioner: default_pc(),
+        }
+    }
+}
+impl Default for Gmres {
+    fn default() -> Self {
+        Self {
+            rtol: default_rtol(),
+            max_iterations: default_max_it(),
+            restart: default_restart(),
+            preconditioner: default_pc(),
+        }
+    }
+}
+
+#[derive(Clone, Copy)]
+enum Method {
+    Cg,
+    BiCgStab,
+    Gmres(usize),
+}
+
+struct KrylovSolver {
+    method: Method,
+    rtol: f64,
+    max_it: usize,
+    pc: Box<dyn Preconditioner>,
+    work: Vec<Vec<f64>>,
+    setup_s: f64,
+}
+
+impl KrylovSolver {
+    fn new(
+        method: Method,
+        rtol: f64,
+        max_it: usize,
+        pc: Box<dyn Preconditioner>,
+        n: usize,
+    ) -> Self {
+        let nvec = match method {
+            Method::Cg => 4,
+            Method::BiCgStab => 8,
+            Method::Gmres(m) => 2 * m + 3,
+        };
+        Self {
+            method,
+            rtol,
+            max_it,
+            pc,
+            work: vec![vec![0.0; n]; nvec],
+            setup_s: 0.0,
+        }
+    }
+
+    fn cg(&mut self, a: &CsrMatrix, b: &[f64], x: &mut [f64], tol: f64) -> Result<usize, String> {
+        let [r, z, p, q] = &mut self.work[..] else {
+            unreachable!()
+        };
+        a.spmv(x, q);
+        for i in 0..a.n {
+            r[i] = b[i] - q[i];
+        }
+        if norm(r) <= tol {
+            return Ok(0);
+        }
+        self.pc.apply(r, z);
+        p.copy_from_slice(z);
+        let mut rz = dot(r, z);
+        for it in 1..=self.max_it {
+            a.spmv(p, q);
+            let pq = dot(p, q);
+            if !(pq > 0.0) {
+                return Err(format!(
+                    "CG: p^T A p = {pq} at iteration {it}: the matrix or preconditioner is not SPD"
+                ));
+            }
+            let alpha = rz / pq;
+            for i in 0..a.n {
+                x[i] += alpha * p[i];
+                r[i] -= alpha * q[i];
+            }
+            if norm(r) <= tol {
+                return Ok(it);
+            }
+            self.pc.apply(r, z);
+            let rz_new = dot(r, z);
+            let beta = rz_new / rz;
+            rz = rz_new;
+            for i in 0..a.n {
+                p[i] = z[i] + beta * p[i];
+            }
+        }
+        Err(format!("CG did not converge in {} iterations", self.max_it))
+    }
+
+    fn bicgstab(
+        &mut self,
+        a: &CsrMatrix,
+        b: &[f64],
+        x: &mut [f64],
+        tol: f64,
+    ) -> Result<usize, String> {
+        let [r, r0, p, v, s, t, ph, sh] = &mut self.work[..] else {
+            unreachable!()
+        };
+        a.spmv(x, v);
+        for i in 0..a.n {
+            r[i] = b[i] - v[i];
+        }
+        if norm(r) <= tol {
+            return Ok(0);
+        }
+        r0.copy_from_slice(r);
+        let (mut rho, mut alpha, mut omega) = (1.0, 1.0, 1.0);
+        v.fill(0.0);
+        p.fill(0.0);
+        for it in 1..=self.max_it {
+            let rho_new = dot(r0, r);
+            if rho_new == 0.0 || omega == 0.0 {
+                return Err(format!("BiCGStab broke down at iteration {it}"));
+            }
+            let beta = (rho_new / rho) * (alpha / omega);
+            rho = rho_new;
+            for i in 0..a.n {
+                p[i] = r[i] + beta * (p[i] - omega * v[i]);
+            }
+            self.pc.apply(p, ph);
+            a.spmv(ph, v);
+            alpha = rho / dot(r0, v);
+            for i in 0..a.n {
+                s[i] = r[i] - alpha * v[i];
+            }
+            if norm(s) <= tol {
+                for i in 0..a.n {
+                    x[i] += alpha * ph[i];
+                }
+                return Ok(it);
+            }
+            self.pc.apply(s, sh);
+            a.spmv(sh, t);
+            omega = dot(t, s) / dot(t, t);
+            for i in 0..a.n {
+                x[i] += alpha * ph[i] + omega * sh[i];
+                r[i] = s[i] - omega * t[i];
+            }
+            if !omega.is_finite() || !alpha.is_finite() {
+                return Err(format!(
+                    "BiCGStab produced non-finite coefficients at iteration {it}"
+                ));
+            }
+            if norm(r) <= tol {
+                return Ok(it);
+            }
+        }
+        Err(format!(
+            "BiCGStab did not converge in {} iterations",
+            self.max_it
+        ))
+    }
+
+    fn gmres(
+        &mut self,
+        a: &CsrMatrix,
+        b: &[f64],
+        x: &mut [f64],
+        tol: f64,
+        m: usize,
+    ) -> Result<usize, String> {
+        let n = a.n;
+        let (basis, rest) = self.work.split_at_mut(m + 1);
+        let (zs, rest) = rest.split_at_mut(m);
+        let (r, w) = rest.split_at_mut(1);
+        let (r, w) = (&mut r[0], &mut w[0]);
+        let mut h = vec![0.0; (m + 1) * m];
+        let (mut cs, mut sn, mut g) = (vec![0.0; m], vec![0.0; m], vec![0.0; m + 1]);
+        let mut total = 0;
+        loop {
+            a.spmv(x, w);
+            for i in 0..n {
+                r[i] = b[i] - w[i];
+            }
+            let beta = norm(r);
+            if beta <= tol {
+                return Ok(total);
+            }
+            for i in 0..n {
+                basis[0][i] = r[i] / beta;
+            }
+            g.fill(0.0);
+            g[0] = beta;
+            let mut k_used = 0;
+            for k in 0..m {
+                total += 1;
+                self.pc.apply(&basis[k], &mut zs[k]);
+                a.spmv(&zs[k], w);
+                for j in 0..=k {
+                    let hjk = dot(w, &basis[j]);
+                    h[j * m + k] = hjk;
+                    for i in 0..n {
+                        w[i] -= hjk * basis[j][i];
+                    }
+                }
+                let hn = norm(w);
+                h[(k + 1) * m + k] = hn;
+                if hn > 0.0 {
+                    for i in 0..n {
+                        basis[k + 1][i] = w[i] / hn;
+                    }
+                }
+                for j in 0..k {
+                    let (a1, a2) = (h[j * m + k], h[(j + 1) * m + k]);
+                    h[j * m + k] = cs[j] * a1 + sn[j] * a2;
+                    h[(j + 1) * m + k] = -sn[j] * a1 + cs[j] * a2;
+                }
+                let (a1, a2) = (h[k * m + k], h[(k + 1) * m + k]);
+                let d = a1.hypot(a2);
+                cs[k] = if d > 0.0 { a1 / d } else { 1.0 };
+                sn[k] = if d > 0.0 { a2 / d } else { 0.0 };
+                h[k * m + k] = d;
+                h[(k + 1) * m + k] = 0.0;
+                g[k + 1] = -sn[k] * g[k];
+                g[k] *= cs[k];
+                k_used = k + 1;
+                if g[k + 1].abs() <= tol || hn == 0.0 || total >= self.max_it {
+                    break;
+                }
+            }
+            // Back substitution for y, then x += Z y.
+            let mut y = vec![0.0; k_used];
+            for i in (0..k_used).rev() {
+                let mut s = g[i];
+                for j in i + 1..k_used {
+                    s -= h[i * m + j] * y[j];
+                }
+                y[i] = s / h[i * m + i];
+            }
+            for (j, yj) in y.iter().enumerate() {
+                for i in 0..n {
+                    x[i] += yj * zs[j][i];
+                }
+            }
+            if total >= self.max_it {
+                a.spmv(x, w);
+                let res: f64 = (0..n).map(|i| (b[i] - w[i]).powi(2)).sum::<f64>().sqrt();
+                if res <= tol {
+                    return Ok(total);
+                }
+                return Err(format!(
+                    "GMRES did not converge in {} iterations",
+                    self.max_it
+                ));
+            }
+        }
+    }
+}
+
+impl LinearSolver for KrylovSolver {
+    fn setup(&mut self, a: &CsrMatrix) -> Result<(), String> {
+        let (r, t) = timed(|| self.pc.setup(a));
+        self.setup_s += t;
+        r
+    }
+    fn solve(&mut self, a: &CsrMatrix, b: &[f64], x: &mut [f64]) -> Result<SolveStats, String> {
+        let bn = norm(b);
+        let tol = if bn > 0.0 { self.rtol * bn } else { 0.0 };
+        if bn == 0.0 {
+            x.fill(0.0);
+        }
+        // The recursive residual can drift from the true one (BiCGStab especially); restart from
+        // the current x until the true residual meets the tolerance, so convergence is never
+        // reported falsely.
+        let (res, solve_s) = timed(|| {
+            let mut total = 0;
+            for _ in 0..4 {
+                total += match self.method {
+                    Method::Cg => self.cg(a, b, x, tol),
+                    Method::BiCgStab => self.bicgstab(a, b, x, tol),
+                    Method::Gmres(m) => self.gmres(a, b, x, tol, m),
+                }?;
+                if bn == 0.0 || a.relative_residual(b, x) <= 2.0 * self.rtol {
+                    return Ok(total);
+                }
+            }
+            Err(format!(
+                "the true residual {:e} stays above the tolerance {:e} after 4 restarts",
+                a.relative_residual(b, x),
+                self.rtol
+            ))
+        });
+        let iterations = res?;
+        self.pc.feedback(iterations);
+        Ok(SolveStats {
+            iterations,
+            relative_residual: a.relative_residual(b, x),
+            setup_s: std::mem::take(&mut self.setup_s),
+            solve_s,
+            reason: if bn > 0.0 {
+                Converged::RelativeTolerance
+            } else {
+                Converged::AbsoluteTolerance
+            },
+        })
+    }
+}
+
+#[typetag::serde(name = "cg")]
+impl LinearSolverSpec for Cg {
+    fn label(&self) -> String {
+        format!("cg+{}", self.preconditioner.label())
+    }
+    fn build(&self, a: &CsrMatrix) -> Result<Box<dyn LinearSolver>, String> {
+        Ok(Box::new(KrylovSolver::new(
+            Method::Cg,
+            self.rtol,
+            self.max_iterations,
+            self.preconditioner.build(a)?,
+            a.n,
+        )))
+    }
+    fn prepare(&mut self) -> Result<(), ParamError> {
+        check(self.rtol, self.max_iterations)
+    }
+    fn is_iterative(&self) -> bool {
+        true
+    }
+}
+
+#[typetag::serde(name = "bicgstab")]
+impl LinearSolverSpec for BiCgStab {
+    fn label(&self) -> String {
+        format!("bicgstab+{}", self.preconditioner.label())
+    }
+    fn build(&self, a: &CsrMatrix) -> Result<Box<dyn LinearSolver>, String> {
+        Ok(Box::new(KrylovSolver::new(
+            Method::BiCgStab,
+            self.rtol,
+            self.max_iterations,
+            self.preconditioner.build(a)?,
+            a.n,
+        )))
+    }
+    fn prepare(&mut self) -> Result<(), ParamError> {
+        check(self.rtol, self.max_iterations)
+    }
+    fn is_iterative(&self) -> bool {
+        true
+    }
+}
+
+#[typetag::serde(name = "gmres")]
+impl LinearSolverSpec for Gmres {
+    fn label(&self) -> String {
+        format!("gmres({})+{}", self.restart, self.preconditioner.label())
+    }
+    fn build(&self, a: &CsrMatrix) -> Result<Box<dyn LinearSolver>, String> {
+        Ok(Box::new(KrylovSolver::new(
+            Method::Gmres(self.restart),
+            self.rtol,
+            self.max_iterations,
+            self.preconditioner.build(a)?,
+            a.n,
+        )))
+    }
+    fn prepare(&mut self) -> Result<(), ParamError> {
+        check(self.rtol, self.max_iterations)?;
+        if self.restart == 0 {
+            return Err(ParamError::new(
+                "restart",
+                "expected an integer >= 1, got 0",
+            ));
+        }
+        Ok(())
+    }
+    fn is_iterative(&self) -> bool {
+        true
+    }
+}
+
+crate::register_closure!(
+    Kind::LinearSolver,
+    dyn LinearSolverSpec,
+    Cg,
+    "cg",
+    "preconditioned conjugate gradients, warm-started",
+    [
+        ("rtol", "relative residual tolerance [-]"),
+        ("max_iterations", "iteration limit"),
+        ("preconditioner", "[linear_solver.preconditioner] table")
+    ]
+);
+crate::register_closure!(
+    Kind::LinearSolver,
+    dyn LinearSolverSpec,
+    BiCgStab,
+    "bicgstab",
+    "BiCGStab (the paper's solver), right-preconditioned, warm-started",
+    [
+        ("rtol", "relative residual tolerance [-]"),
+        ("max_iterations", "iteration limit"),
+        ("preconditioner", "[linear_solver.preconditioner] table")
+    ]
+);
+crate::register_closure!(
+    Kind::LinearSolver,
+    dyn LinearSolverSpec,
+    Gmres,
+    "gmres",
+    "restarted GMRES(m), right-preconditioned, warm-started",
+    [
+        ("rtol", "relative residual tolerance [-]"),
+        ("max_iterations", "iteration limit"),
+        ("restart", "restart length m"),
+        ("preconditioner", "[linear_solver.preconditioner] table")
+    ]
+);
