@@ -110,6 +110,8 @@ pub enum Converged {
     RelativeTolerance,
     /// Absolute residual below the tolerance (also: zero right-hand side).
     AbsoluteTolerance,
+    /// Residual at the round-off floor 64 eps (||A|| ||x|| + ||b||) of a backward-stable solve.
+    RoundOff,
 }
 
 /// Statistics of one solve.

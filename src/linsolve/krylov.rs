@@ -1,6 +1,8 @@
 //! Krylov solvers with a separate preconditioner (as PETSc's KSP x PC): CG for the SPD pressure
 //! matrix, BiCGStab (the paper's choice) and restarted GMRES. All warm-start from the given x and
-//! stop on ||b - A x|| <= rtol ||b||; not converging within `max_iterations` is an error.
+//! stop on ||b - A x|| <= rtol ||b||, or at attainable accuracy ||b - A x|| <= 64 eps (||A|| ||x||
+//! + ||b||) (where a 1e6 mobility contrast makes rtol ||b|| unreachable even for a direct solve);
+//! not converging within `max_iterations` is an error.
 
 use serde::{Deserialize, Serialize};
 
@@ -42,6 +44,29 @@ fn check(rtol: f64, max_it: usize) -> Result<(), ParamError> {
 
 fn norm(a: &[f64]) -> f64 {
     dot(a, a).sqrt()
+}
+
+/// The stopping test.
+#[derive(Clone, Copy)]
+struct Stop {
+    /// rtol ||b||.
+    rel: f64,
+    /// ||A||_inf (>= ||A||_2 for a symmetric matrix).
+    anorm: f64,
+    /// ||b||_2.
+    bn: f64,
+}
+
+impl Stop {
+    /// Round-off floor of a backward-stable solve.
+    fn floor(&self, x: &[f64]) -> f64 {
+        let f = 64.0 * f64::EPSILON * (self.anorm * norm(x) + self.bn);
+        // An overflowing iterate is divergence, never convergence.
+        if f.is_finite() { f } else { 0.0 }
+    }
+    fn met(&self, rn: f64, x: &[f64]) -> bool {
+        rn.is_finite() && (rn <= self.rel || rn <= self.floor(x))
+    }
 }
 
 /// Preconditioned conjugate gradients (SPD matrices, SPD preconditioners).
@@ -135,6 +160,7 @@ struct KrylovSolver {
     pc: Box<dyn Preconditioner>,
     work: Vec<Vec<f64>>,
     setup_s: f64,
+    anorm: f64,
 }
 
 impl KrylovSolver {
@@ -157,10 +183,11 @@ impl KrylovSolver {
             pc,
             work: vec![vec![0.0; n]; nvec],
             setup_s: 0.0,
+            anorm: 0.0,
         }
     }
 
-    fn cg(&mut self, a: &CsrMatrix, b: &[f64], x: &mut [f64], tol: f64) -> Result<usize, String> {
+    fn cg(&mut self, a: &CsrMatrix, b: &[f64], x: &mut [f64], stop: Stop) -> Result<usize, String> {
         let [r, z, p, q] = &mut self.work[..] else {
             unreachable!()
         };
@@ -168,7 +195,7 @@ impl KrylovSolver {
         for i in 0..a.n {
             r[i] = b[i] - q[i];
         }
-        if norm(r) <= tol {
+        if stop.met(norm(r), x) {
             return Ok(0);
         }
         self.pc.apply(r, z);
@@ -187,7 +214,7 @@ impl KrylovSolver {
                 x[i] += alpha * p[i];
                 r[i] -= alpha * q[i];
             }
-            if norm(r) <= tol {
+            if stop.met(norm(r), x) {
                 return Ok(it);
             }
             self.pc.apply(r, z);
@@ -206,7 +233,7 @@ impl KrylovSolver {
         a: &CsrMatrix,
         b: &[f64],
         x: &mut [f64],
-        tol: f64,
+        stop: Stop,
     ) -> Result<usize, String> {
         let [r, r0, p, v, s, t, ph, sh] = &mut self.work[..] else {
             unreachable!()
@@ -215,7 +242,7 @@ impl KrylovSolver {
         for i in 0..a.n {
             r[i] = b[i] - v[i];
         }
-        if norm(r) <= tol {
+        if stop.met(norm(r), x) {
             return Ok(0);
         }
         r0.copy_from_slice(r);
@@ -224,8 +251,10 @@ impl KrylovSolver {
         p.fill(0.0);
         for it in 1..=self.max_it {
             let rho_new = dot(r0, r);
-            if rho_new == 0.0 || omega == 0.0 {
-                return Err(format!("BiCGStab broke down at iteration {it}"));
+            if rho_new == 0.0 || omega == 0.0 || !rho_new.is_finite() {
+                return Err(format!(
+                    "BiCGStab broke down at iteration {it} (rho = {rho_new}, omega = {omega})"
+                ));
             }
             let beta = (rho_new / rho) * (alpha / omega);
             rho = rho_new;
@@ -235,10 +264,15 @@ impl KrylovSolver {
             self.pc.apply(p, ph);
             a.spmv(ph, v);
             alpha = rho / dot(r0, v);
+            if !alpha.is_finite() {
+                return Err(format!(
+                    "BiCGStab broke down at iteration {it} (alpha = {alpha})"
+                ));
+            }
             for i in 0..a.n {
                 s[i] = r[i] - alpha * v[i];
             }
-            if norm(s) <= tol {
+            if stop.met(norm(s), x) {
                 for i in 0..a.n {
                     x[i] += alpha * ph[i];
                 }
@@ -247,16 +281,20 @@ impl KrylovSolver {
             self.pc.apply(s, sh);
             a.spmv(sh, t);
             omega = dot(t, s) / dot(t, t);
+            if !omega.is_finite() {
+                // Keep the half step, so a restart continues from a better x.
+                for i in 0..a.n {
+                    x[i] += alpha * ph[i];
+                }
+                return Err(format!(
+                    "BiCGStab broke down at iteration {it} (omega = {omega})"
+                ));
+            }
             for i in 0..a.n {
                 x[i] += alpha * ph[i] + omega * sh[i];
                 r[i] = s[i] - omega * t[i];
             }
-            if !omega.is_finite() || !alpha.is_finite() {
-                return Err(format!(
-                    "BiCGStab produced non-finite coefficients at iteration {it}"
-                ));
-            }
-            if norm(r) <= tol {
+            if stop.met(norm(r), x) {
                 return Ok(it);
             }
         }
@@ -271,7 +309,7 @@ impl KrylovSolver {
         a: &CsrMatrix,
         b: &[f64],
         x: &mut [f64],
-        tol: f64,
+        stop: Stop,
         m: usize,
     ) -> Result<usize, String> {
         let n = a.n;
@@ -288,7 +326,7 @@ impl KrylovSolver {
                 r[i] = b[i] - w[i];
             }
             let beta = norm(r);
-            if beta <= tol {
+            if stop.met(beta, x) {
                 return Ok(total);
             }
             for i in 0..n {
@@ -296,6 +334,7 @@ impl KrylovSolver {
             }
             g.fill(0.0);
             g[0] = beta;
+            let tol = stop.rel.max(stop.floor(x));
             let mut k_used = 0;
             for k in 0..m {
                 total += 1;
@@ -350,7 +389,7 @@ impl KrylovSolver {
             if total >= self.max_it {
                 a.spmv(x, w);
                 let res: f64 = (0..n).map(|i| (b[i] - w[i]).powi(2)).sum::<f64>().sqrt();
-                if res <= tol {
+                if stop.met(res, x) {
                     return Ok(total);
                 }
                 return Err(format!(
@@ -362,15 +401,31 @@ impl KrylovSolver {
     }
 }
 
+fn true_residual(a: &CsrMatrix, b: &[f64], x: &[f64]) -> f64 {
+    a.relative_residual(b, x) * norm(b)
+}
+
 impl LinearSolver for KrylovSolver {
     fn setup(&mut self, a: &CsrMatrix) -> Result<(), String> {
         let (r, t) = timed(|| self.pc.setup(a));
         self.setup_s += t;
+        self.anorm = (0..a.n)
+            .map(|i| {
+                a.vals[a.row_ptr[i]..a.row_ptr[i + 1]]
+                    .iter()
+                    .map(|v| v.abs())
+                    .sum::<f64>()
+            })
+            .fold(0.0, f64::max);
         r
     }
     fn solve(&mut self, a: &CsrMatrix, b: &[f64], x: &mut [f64]) -> Result<SolveStats, String> {
         let bn = norm(b);
-        let tol = if bn > 0.0 { self.rtol * bn } else { 0.0 };
+        let stop = Stop {
+            rel: self.rtol * bn,
+            anorm: self.anorm,
+            bn,
+        };
         if bn == 0.0 {
             x.fill(0.0);
         }
@@ -379,33 +434,50 @@ impl LinearSolver for KrylovSolver {
         // reported falsely.
         let (res, solve_s) = timed(|| {
             let mut total = 0;
+            let mut last_err = String::new();
             for _ in 0..4 {
-                total += match self.method {
-                    Method::Cg => self.cg(a, b, x, tol),
-                    Method::BiCgStab => self.bicgstab(a, b, x, tol),
-                    Method::Gmres(m) => self.gmres(a, b, x, tol, m),
-                }?;
-                if bn == 0.0 || a.relative_residual(b, x) <= 2.0 * self.rtol {
+                // A breakdown restarts from the current x (a new shadow residual), as does a
+                // drifted recursive residual; only the iteration limit or non-finite x end it.
+                match match self.method {
+                    Method::Cg => self.cg(a, b, x, stop),
+                    Method::BiCgStab => self.bicgstab(a, b, x, stop),
+                    Method::Gmres(m) => self.gmres(a, b, x, stop, m),
+                } {
+                    Ok(it) => total += it,
+                    Err(e) if e.contains("broke down") && x.iter().all(|v| v.is_finite()) => {
+                        last_err = e;
+                        continue;
+                    }
+                    Err(e) => return Err(e),
+                }
+                if x.iter().any(|v| !v.is_finite()) {
+                    return Err("the iterate became non-finite".to_string());
+                }
+                if bn == 0.0 || true_residual(a, b, x) <= 2.0 * stop.rel.max(stop.floor(x)) {
                     return Ok(total);
                 }
             }
             Err(format!(
-                "the true residual {:e} stays above the tolerance {:e} after 4 restarts",
+                "the true residual {:e} stays above the tolerance {:e} (and the round-off floor {:e}) after 4 restarts {last_err}",
                 a.relative_residual(b, x),
-                self.rtol
+                self.rtol,
+                stop.floor(x) / bn
             ))
         });
         let iterations = res?;
         self.pc.feedback(iterations);
+        let relative_residual = a.relative_residual(b, x);
         Ok(SolveStats {
             iterations,
-            relative_residual: a.relative_residual(b, x),
+            relative_residual,
             setup_s: std::mem::take(&mut self.setup_s),
             solve_s,
-            reason: if bn > 0.0 {
+            reason: if bn == 0.0 {
+                Converged::AbsoluteTolerance
+            } else if relative_residual <= 2.0 * self.rtol {
                 Converged::RelativeTolerance
             } else {
-                Converged::AbsoluteTolerance
+                Converged::RoundOff
             },
         })
     }
