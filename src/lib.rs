@@ -16,6 +16,7 @@ pub mod error;
 pub mod grid;
 pub mod impes;
 pub mod linsolve;
+pub mod mechanics;
 pub mod output;
 pub mod paper;
 pub mod registry;

@@ -532,6 +532,9 @@ impl Scene {
             .prepare(&base)
             .map_err(|e| e.within("channel.width"))?;
         self.bridging.prepare().map_err(|e| e.within("bridging"))?;
+        self.bridging
+            .needs_diameter(self.particles.diameter)
+            .map_err(|e| e.within("bridging"))?;
         self.settling.prepare().map_err(|e| e.within("settling"))?;
         self.rheology.prepare().map_err(|e| e.within("rheology"))?;
         self.packing.prepare().map_err(|e| e.within("packing"))?;

@@ -3,11 +3,13 @@
 use crate::ParamError;
 
 mod concentration;
+mod dynamic;
 mod kinematic;
 mod none;
 mod velocity_window;
 
 pub use concentration::Concentration;
+pub use dynamic::Dynamic;
 pub use kinematic::Kinematic;
 pub use none::NoBridging;
 pub use velocity_window::VelocityWindow;
@@ -47,6 +49,11 @@ pub trait BridgingCriterion: Send + Sync + std::fmt::Debug {
     }
     /// Checks parameters and precomputes what depends only on them (called once per run).
     fn prepare(&mut self) -> Result<(), ParamError> {
+        Ok(())
+    }
+    /// Precomputes what depends on the particle diameter d [m] (called once per run, after
+    /// `prepare`).
+    fn needs_diameter(&mut self, _d: f64) -> Result<(), ParamError> {
         Ok(())
     }
 }
