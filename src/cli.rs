@@ -56,6 +56,21 @@ enum Command {
         #[arg(long)]
         quiet: bool,
     },
+    /// Draw the domain of bridge existence (paper Figs 7 and 14) and print its numbers.
+    BridgingMap {
+        /// Loose (Fig 7 parameters) or close (Fig 14) packing.
+        #[arg(long, value_enum, default_value = "loose")]
+        packing: PackingArg,
+        /// Paper or consistent equations.
+        #[arg(long, value_enum, default_value = "paper")]
+        mode: ModeArg,
+        /// Override a parameter: alpha, alpha_w, shear_modulus, poisson, radius, crushing_stress, viscosity, beta_deg.
+        #[arg(long = "set", value_name = "NAME=VALUE")]
+        sets: Vec<String>,
+        /// Output folder.
+        #[arg(long, default_value = "out/bridging-map")]
+        out: PathBuf,
+    },
     /// Run the paper's eight scenes and print Table 1 beside the paper's values.
     Paper {
         /// The paper's 301 x 101 mesh (default: 150 x 50).
@@ -77,6 +92,18 @@ enum Command {
         #[arg(long)]
         quiet: bool,
     },
+}
+
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+enum PackingArg {
+    Loose,
+    Close,
+}
+
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+enum ModeArg {
+    Paper,
+    Consistent,
 }
 
 /// The default mesh of the no-argument run: chosen so the newcomer's first command takes a few
@@ -188,6 +215,22 @@ where
                 s.concentration.max,
                 out.display()
             ))
+        }
+        Some(Command::BridgingMap {
+            packing,
+            mode,
+            sets,
+            out,
+        }) => {
+            let packing = match packing {
+                PackingArg::Loose => crate::mechanics::PackingType::Loose,
+                PackingArg::Close => crate::mechanics::PackingType::Close,
+            };
+            let mode = match mode {
+                ModeArg::Paper => crate::mechanics::Mode::Paper,
+                ModeArg::Consistent => crate::mechanics::Mode::Consistent,
+            };
+            Ok(crate::bridging_map::run(packing, mode, &sets, &out)?)
         }
         Some(Command::Paper {
             full,

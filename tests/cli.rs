@@ -147,3 +147,42 @@ fn run_writes_every_output_and_a_bad_scene_writes_nothing() {
     assert!(!out2.exists());
     let _ = std::fs::remove_dir_all(&out);
 }
+
+#[test]
+fn bridging_map_writes_csv_and_pictures() {
+    let out = std::env::temp_dir().join(format!("proppant-bmap-{}", std::process::id()));
+    let o = out.to_str().unwrap();
+    let text = cli(&["bridging-map", "--out", o]).unwrap();
+    assert!(text.contains("15.84") && text.contains("9.35"), "{text}");
+    assert!(out.join("bridging_map_loose_paper.csv").exists());
+    assert!(
+        out.join("bridging_map_loose_paper_alpha0.2_beta0.png")
+            .exists()
+    );
+    let text = cli(&[
+        "bridging-map",
+        "--packing",
+        "close",
+        "--mode",
+        "consistent",
+        "--set",
+        "alpha=0.2",
+        "--out",
+        o,
+    ])
+    .unwrap();
+    assert!(text.matches("| 0.2 |").count() == 2, "{text}");
+    assert!(
+        cli(&["bridging-map", "--set", "alpha_w=-1", "--out", o])
+            .unwrap_err()
+            .to_string()
+            .contains("alpha_w")
+    );
+    assert!(
+        cli(&["bridging-map", "--set", "gamma=1", "--out", o])
+            .unwrap_err()
+            .to_string()
+            .contains("unknown parameter")
+    );
+    let _ = std::fs::remove_dir_all(&out);
+}

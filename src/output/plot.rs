@@ -251,3 +251,110 @@ pub fn write_line_plot(
     }
     std::fs::rename(&tmp, path).map_err(|e| Error::io(path, e))
 }
+
+/// The domain of bridge existence in the (W/d, V) plane, as the paper's Figs 7 and 14 describe:
+/// the region 0 < V < V_up in yellow, the push-through curve V_cr in red and the crushing curve
+/// V_fr (where it governs) in blue; a linear and a logarithmic velocity axis side by side.
+pub fn write_domain_plot(
+    title: &str,
+    pts: &[crate::mechanics::DomainPoint],
+    path: &Path,
+) -> Result<()> {
+    register_font();
+    let tmp = temp_path(path);
+    let yellow = RGBColor(250, 215, 60);
+    {
+        let root = BitMapBackend::new(&tmp, (1400, 560)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| plot_err(path, e))?;
+        let root = root
+            .titled(title, ("sans-serif", 20))
+            .map_err(|e| plot_err(path, e))?;
+        let (left, right) = root.split_horizontally(700);
+        let (x0, x1) = (
+            pts.first().map_or(1.0, |p| p.w_over_d),
+            pts.last().map_or(3.0, |p| p.w_over_d),
+        );
+        let vmax = pts
+            .iter()
+            .map(|p| p.v_up.max(p.v_cr))
+            .fold(0.0, f64::max)
+            .max(1e-30);
+        let vmin_pos = pts
+            .iter()
+            .map(|p| p.v_up)
+            .filter(|v| *v > 0.0)
+            .fold(f64::INFINITY, f64::min)
+            .min(vmax * 1e-6);
+        macro_rules! panel {
+            ($area:expr, $yr:expr, $floor:expr, $fmt:expr) => {{
+                let mut chart = ChartBuilder::on(&$area)
+                    .margin(15)
+                    .x_label_area_size(45)
+                    .y_label_area_size(75)
+                    .build_cartesian_2d(x0..x1, $yr)
+                    .map_err(|e| plot_err(path, e))?;
+                chart
+                    .configure_mesh()
+                    .x_desc("W/d")
+                    .y_desc("V [m/s]")
+                    .y_label_formatter(&$fmt)
+                    .label_style(("sans-serif", 14))
+                    .draw()
+                    .map_err(|e| plot_err(path, e))?;
+                let floor = $floor;
+                let mut poly: Vec<(f64, f64)> = pts
+                    .iter()
+                    .map(|p| (p.w_over_d, p.v_up.max(floor)))
+                    .collect();
+                poly.push((x1, floor));
+                poly.push((x0, floor));
+                chart
+                    .draw_series(std::iter::once(Polygon::new(poly, yellow.filled())))
+                    .map_err(|e| plot_err(path, e))?
+                    .label("bridge exists")
+                    .legend(move |(x, y)| {
+                        Rectangle::new([(x, y - 5), (x + 20, y + 5)], yellow.filled())
+                    });
+                chart
+                    .draw_series(LineSeries::new(
+                        pts.iter().map(|p| (p.w_over_d, p.v_cr.max(floor))),
+                        RED.stroke_width(2),
+                    ))
+                    .map_err(|e| plot_err(path, e))?
+                    .label("push-through V_cr")
+                    .legend(|(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 20, y)], RED.stroke_width(2))
+                    });
+                let fr: Vec<(f64, f64)> = pts
+                    .iter()
+                    .filter_map(|p| p.v_fr.map(|v| (p.w_over_d, v.max(floor))))
+                    .collect();
+                if !fr.is_empty() {
+                    chart
+                        .draw_series(LineSeries::new(fr, BLUE.stroke_width(2)))
+                        .map_err(|e| plot_err(path, e))?
+                        .label("crushing V_fr")
+                        .legend(|(x, y)| {
+                            PathElement::new(vec![(x, y), (x + 20, y)], BLUE.stroke_width(2))
+                        });
+                }
+                chart
+                    .configure_series_labels()
+                    .background_style(WHITE.mix(0.8))
+                    .border_style(BLACK)
+                    .label_font(("sans-serif", 14))
+                    .draw()
+                    .map_err(|e| plot_err(path, e))?;
+            }};
+        }
+        panel!(left, 0.0..vmax * 1.05, 0.0, |v: &f64| format!("{v:.3e}"));
+        panel!(
+            right,
+            (vmin_pos..vmax * 2.0).log_scale(),
+            vmin_pos,
+            |v: &f64| format!("{v:.0e}")
+        );
+        root.present().map_err(|e| plot_err(path, e))?;
+    }
+    std::fs::rename(&tmp, path).map_err(|e| Error::io(path, e))
+}
