@@ -9,10 +9,12 @@ use crate::ParamError;
 
 mod cholesky;
 mod krylov;
+mod multigrid;
 mod precond;
 
 pub use cholesky::{Cholesky, Lu};
 pub use krylov::{BiCgStab, Cg, Gmres};
+pub use multigrid::Multigrid;
 pub use precond::{Ic0, Jacobi, LaggedCholesky, NoPreconditioner, Ssor};
 
 /// Symmetric sparse matrix in compressed rows (full storage, sorted columns). Since it is
@@ -110,7 +112,7 @@ pub enum Converged {
     RelativeTolerance,
     /// Absolute residual below the tolerance (also: zero right-hand side).
     AbsoluteTolerance,
-    /// Residual at the round-off floor 64 eps (||A|| ||x|| + ||b||) of a backward-stable solve.
+    /// Residual at the round-off floor 8 eps (||A|| ||x|| + ||b||) of a backward-stable solve.
     RoundOff,
 }
 

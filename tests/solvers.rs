@@ -95,7 +95,7 @@ fn direct(spec: &dyn LinearSolverSpec, a: &CsrMatrix, b: &[f64]) -> Vec<f64> {
 /// The reference is Cholesky. Its own precision is measured by a second backward-stable direct
 /// solver (LU): on the packed matrix (kappa ~ 1e6 times the clean one) the two already differ by
 /// ~1e-8 to 1e-7. Iterative solvers run at rtol = 1e-12 or stop at the round-off floor
-/// 64 eps (||A|| ||x|| + ||b||), some 30-60 times a direct solve's backward error, so the bound
+/// 8 eps (||A|| ||x|| + ||b||), several times a direct solve's backward error, so the bound
 /// is max(1e-8, 100 x the LU-Cholesky discrepancy); on the clean and manufactured matrices that
 /// is 1e-8.
 #[test]

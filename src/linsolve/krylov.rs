@@ -1,6 +1,6 @@
 //! Krylov solvers with a separate preconditioner (as PETSc's KSP x PC): CG for the SPD pressure
 //! matrix, BiCGStab (the paper's choice) and restarted GMRES. All warm-start from the given x and
-//! stop on ||b - A x|| <= rtol ||b||, or at attainable accuracy ||b - A x|| <= 64 eps (||A|| ||x||
+//! stop on ||b - A x|| <= rtol ||b||, or at attainable accuracy ||b - A x|| <= 8 eps (||A|| ||x||
 //! + ||b||) (where a 1e6 mobility contrast makes rtol ||b|| unreachable even for a direct solve);
 //! not converging within `max_iterations` is an error.
 
@@ -60,7 +60,7 @@ struct Stop {
 impl Stop {
     /// Round-off floor of a backward-stable solve.
     fn floor(&self, x: &[f64]) -> f64 {
-        let f = 64.0 * f64::EPSILON * (self.anorm * norm(x) + self.bn);
+        let f = 8.0 * f64::EPSILON * (self.anorm * norm(x) + self.bn);
         // An overflowing iterate is divergence, never convergence.
         if f.is_finite() { f } else { 0.0 }
     }
