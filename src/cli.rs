@@ -56,6 +56,23 @@ enum Command {
         #[arg(long)]
         quiet: bool,
     },
+    /// Capture a scene's pressure systems and run every registered solver configuration on them.
+    Solvers {
+        /// Scene file.
+        scene: PathBuf,
+        /// Simulated times [s] at which to capture (default: start and end).
+        #[arg(long = "at", value_name = "SECONDS")]
+        at: Vec<f64>,
+        /// Override a scene value.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        sets: Vec<String>,
+        /// Output folder for the table, CSV and bar chart.
+        #[arg(long, default_value = "out/solvers")]
+        out: PathBuf,
+        /// Also write the matrices and right-hand sides in Matrix Market format here.
+        #[arg(long)]
+        export: Option<PathBuf>,
+    },
     /// Draw the domain of bridge existence (paper Figs 7 and 14) and print its numbers.
     BridgingMap {
         /// Loose (Fig 7 parameters) or close (Fig 14) packing.
@@ -215,6 +232,29 @@ where
                 s.concentration.max,
                 out.display()
             ))
+        }
+        Some(Command::Solvers {
+            scene,
+            at,
+            sets,
+            out,
+            export,
+        }) => {
+            let sc = Scene::load(&scene, &sets)?;
+            if let Some(t) = at.iter().find(|t| !(t.is_finite() && **t >= 0.0)) {
+                bail!("--at: expected times >= 0 [s], got {t}");
+            }
+            let times = if at.is_empty() {
+                vec![0.0, sc.end_time()]
+            } else {
+                at
+            };
+            Ok(crate::solvers_study::run(
+                &sc,
+                &times,
+                &out,
+                export.as_deref(),
+            )?)
         }
         Some(Command::BridgingMap {
             packing,

@@ -442,6 +442,16 @@ impl<'s> Simulation<'s> {
         self.scales.inlet_velocity_si = u_in * self.scales.velocity;
     }
 
+    /// The pressure matrix of the last assembly (for solver studies).
+    pub fn matrix(&self) -> &CsrMatrix {
+        &self.matrix
+    }
+
+    /// The right-hand side of the last assembly.
+    pub fn rhs(&self) -> &[f64] {
+        &self.rhs
+    }
+
     /// Integral of w C over the channel.
     pub fn stored(&self) -> f64 {
         self.m.iter().sum::<f64>() * self.grid.area()

@@ -23,6 +23,7 @@ pub mod paper;
 pub mod registry;
 pub mod run;
 pub mod scene;
+pub mod solvers_study;
 
 pub use error::{Error, ParamError};
 /// Re-exported so that plugin crates can register closures without naming `inventory` versions.

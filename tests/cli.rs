@@ -186,3 +186,46 @@ fn bridging_map_writes_csv_and_pictures() {
     );
     let _ = std::fs::remove_dir_all(&out);
 }
+
+#[test]
+fn solvers_study_runs_every_configuration_and_exports() {
+    let out = std::env::temp_dir().join(format!("proppant-solvers-{}", std::process::id()));
+    let mtx = out.join("mtx");
+    let p = common::root().join("tests/scenes/base.toml");
+    let text = cli(&[
+        "solvers",
+        p.to_str().unwrap(),
+        "--at",
+        "0",
+        "--at",
+        "30",
+        "--out",
+        out.to_str().unwrap(),
+        "--export",
+        mtx.to_str().unwrap(),
+    ])
+    .unwrap();
+    let n = proppant::solvers_study::configurations().len();
+    assert!(n >= 17);
+    // Two captures x every configuration x (cold, warm) rows.
+    assert_eq!(
+        text.lines()
+            .filter(|l| l.contains("| cold |") || l.contains("| warm |"))
+            .count(),
+        2 * 2 * n,
+        "{text}"
+    );
+    for f in ["solvers.csv", "solvers.md", "solvers.png"] {
+        assert!(out.join(f).exists());
+    }
+    let a = std::fs::read_to_string(mtx.join("A_t0.mtx")).unwrap();
+    assert!(a.starts_with("%%MatrixMarket matrix coordinate real symmetric"));
+    // 10 x 4 grid: 40 diagonal + 9*4 + 10*3 lower entries.
+    assert!(
+        a.lines().nth(2).unwrap().ends_with(" 106"),
+        "{}",
+        a.lines().nth(2).unwrap()
+    );
+    assert!(cli(&["solvers", p.to_str().unwrap(), "--at", "-1"]).is_err());
+    let _ = std::fs::remove_dir_all(&out);
+}

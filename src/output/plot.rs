@@ -358,3 +358,73 @@ pub fn write_domain_plot(
     }
     std::fs::rename(&tmp, path).map_err(|e| Error::io(path, e))
 }
+
+/// A horizontal bar chart (one bar per label), written atomically.
+pub fn write_bar_chart(
+    title: &str,
+    xlabel: &str,
+    bars: &[(String, f64)],
+    log: bool,
+    path: &Path,
+) -> Result<()> {
+    register_font();
+    let tmp = temp_path(path);
+    let n = bars.len().max(1);
+    let vmax = bars
+        .iter()
+        .map(|b| b.1)
+        .filter(|v| v.is_finite())
+        .fold(0.0, f64::max)
+        .max(1e-12);
+    let vmin = bars
+        .iter()
+        .map(|b| b.1)
+        .filter(|v| v.is_finite() && *v > 0.0)
+        .fold(f64::INFINITY, f64::min)
+        .min(vmax)
+        / 2.0;
+    {
+        let root = BitMapBackend::new(&tmp, (1000, (120 + 26 * n) as u32)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| plot_err(path, e))?;
+        let labels: Vec<String> = bars.iter().map(|b| b.0.clone()).collect();
+        macro_rules! draw {
+            ($xr:expr, $lo:expr) => {{
+                let mut chart = ChartBuilder::on(&root)
+                    .caption(title, ("sans-serif", 18))
+                    .margin(15)
+                    .x_label_area_size(40)
+                    .y_label_area_size(230)
+                    .build_cartesian_2d($xr, 0..n)
+                    .map_err(|e| plot_err(path, e))?;
+                chart
+                    .configure_mesh()
+                    .x_desc(xlabel)
+                    .y_labels(n)
+                    .y_label_formatter(&|k: &usize| labels.get(*k).cloned().unwrap_or_default())
+                    .label_style(("sans-serif", 13))
+                    .draw()
+                    .map_err(|e| plot_err(path, e))?;
+                chart
+                    .draw_series(
+                        bars.iter()
+                            .enumerate()
+                            .filter(|(_, b)| b.1.is_finite())
+                            .map(|(k, b)| {
+                                Rectangle::new(
+                                    [($lo, k), (b.1.max($lo), k + 1)],
+                                    Palette99::pick(k).filled(),
+                                )
+                            }),
+                    )
+                    .map_err(|e| plot_err(path, e))?;
+            }};
+        }
+        if log {
+            draw!((vmin..vmax * 1.5).log_scale(), vmin);
+        } else {
+            draw!(0.0..vmax * 1.05, 0.0);
+        }
+        root.present().map_err(|e| plot_err(path, e))?;
+    }
+    std::fs::rename(&tmp, path).map_err(|e| Error::io(path, e))
+}

@@ -1,0 +1,232 @@
+//! `proppant solvers`: captures a scene's pressure systems at given simulated times and runs
+//! every registered solver configuration on them (each solver's default; Krylov solvers with
+//! every preconditioner), cold (x = 0) and warm (x = the previous step's pressure).
+
+use std::fmt::Write as _;
+use std::path::Path;
+use std::time::Instant;
+
+use crate::error::{Error, Result};
+use crate::impes::Simulation;
+use crate::linsolve::{Cholesky, CsrMatrix, LinearSolverSpec};
+use crate::output::{self, plot};
+use crate::registry::{self, Kind};
+use crate::scene::Scene;
+
+/// Every solver configuration in the registry.
+pub fn configurations() -> Vec<Box<dyn LinearSolverSpec>> {
+    let mut out = Vec::new();
+    for e in registry::of_kind(Kind::LinearSolver) {
+        let base = (e.default)();
+        if base.contains_key("preconditioner") {
+            for pc in registry::of_kind(Kind::Preconditioner) {
+                let mut t = base.clone();
+                t.insert("preconditioner".into(), toml::Value::Table((pc.default)()));
+                if let Ok(s) = toml::Value::Table(t).try_into() {
+                    out.push(s);
+                }
+            }
+        } else if let Ok(s) = toml::Value::Table(base).try_into() {
+            out.push(s);
+        }
+    }
+    out
+}
+
+/// One captured system.
+pub struct Captured {
+    /// Simulated time [s].
+    pub time_s: f64,
+    /// Matrix.
+    pub a: CsrMatrix,
+    /// Right-hand side.
+    pub b: Vec<f64>,
+    /// The previous step's solution (warm start).
+    pub x0: Vec<f64>,
+}
+
+/// Runs `scene` and captures the pressure systems at `times` [s] (the first step at or after
+/// each time).
+pub fn capture(scene: &Scene, times: &[f64]) -> Result<Vec<Captured>> {
+    let mut sim = Simulation::new(scene)?;
+    let mut ts: Vec<f64> = times.to_vec();
+    ts.sort_by(f64::total_cmp);
+    let t_end = sim.end_time();
+    let mut out = Vec::new();
+    for t in ts {
+        let tn = (t / sim.scales.time).min(t_end);
+        while sim.time < tn * (1.0 - 1e-12) {
+            sim.step(tn - sim.time)?;
+        }
+        let x0 = sim.p_dev.clone();
+        sim.solve_pressure()?;
+        out.push(Captured {
+            time_s: sim.time * sim.scales.time,
+            a: sim.matrix().clone(),
+            b: sim.rhs().to_vec(),
+            x0,
+        });
+    }
+    Ok(out)
+}
+
+/// Matrix Market: the lower triangle of the symmetric matrix, and the vector as an array.
+pub fn export(c: &Captured, dir: &Path, tag: &str) -> Result<()> {
+    let a = &c.a;
+    let lower: usize = (0..a.n)
+        .map(|i| {
+            (a.row_ptr[i]..a.row_ptr[i + 1])
+                .filter(|&p| a.col_idx[p] <= i)
+                .count()
+        })
+        .sum();
+    let mut s = format!(
+        "%%MatrixMarket matrix coordinate real symmetric\n% proppant pressure matrix at t = {} s\n{} {} {lower}\n",
+        c.time_s, a.n, a.n
+    );
+    for i in 0..a.n {
+        for p in a.row_ptr[i]..a.row_ptr[i + 1] {
+            if a.col_idx[p] <= i {
+                let _ = writeln!(s, "{} {} {:.17e}", i + 1, a.col_idx[p] + 1, a.vals[p]);
+            }
+        }
+    }
+    output::write_atomic(&dir.join(format!("A_{tag}.mtx")), s.as_bytes())?;
+    let mut v = format!("%%MatrixMarket matrix array real general\n{} 1\n", a.n);
+    for x in &c.b {
+        let _ = writeln!(v, "{x:.17e}");
+    }
+    output::write_atomic(&dir.join(format!("b_{tag}.mtx")), v.as_bytes())
+}
+
+/// Runs the study; returns the printed table.
+pub fn run(scene: &Scene, times: &[f64], out: &Path, export_dir: Option<&Path>) -> Result<String> {
+    output::ensure_dir(out)?;
+    let systems = capture(scene, times)?;
+    let mut table = String::new();
+    let mut csv = String::from(
+        "time_s,solver,start,setup_ms,solve_ms,iterations,relative_residual,relative_error\n",
+    );
+    let (nx, ny) = (scene.grid.nx, scene.grid.ny);
+    let mut bars = Vec::new();
+    for (k, sys) in systems.iter().enumerate() {
+        if let Some(d) = export_dir {
+            output::ensure_dir(d)?;
+            export(sys, d, &format!("t{k}"))?;
+        }
+        let mut chol = Cholesky::default()
+            .build(&sys.a)
+            .map_err(|m| Error::Solver {
+                solver: "cholesky".into(),
+                msg: m,
+            })?;
+        chol.setup(&sys.a).map_err(|m| Error::Solver {
+            solver: "cholesky".into(),
+            msg: m,
+        })?;
+        let mut reference = vec![0.0; sys.a.n];
+        chol.solve(&sys.a, &sys.b, &mut reference)
+            .map_err(|m| Error::Solver {
+                solver: "cholesky".into(),
+                msg: m,
+            })?;
+        let rn = reference
+            .iter()
+            .map(|v| v * v)
+            .sum::<f64>()
+            .sqrt()
+            .max(1e-300);
+        let d = sys
+            .a
+            .diag
+            .iter()
+            .map(|&p| sys.a.vals[p])
+            .fold((f64::INFINITY, 0.0f64), |(lo, hi), v| {
+                (lo.min(v), hi.max(v))
+            });
+        let _ = writeln!(
+            table,
+            "\n{} {}x{} at t = {:.1} s (diagonal from {:.3e} to {:.3e}, contrast {:.1e})",
+            scene.name,
+            nx,
+            ny,
+            sys.time_s,
+            d.0,
+            d.1,
+            d.1 / d.0
+        );
+        let _ = writeln!(
+            table,
+            "| solver | start | setup [ms] | solve [ms] | iterations | residual | error vs cholesky |"
+        );
+        let _ = writeln!(table, "|---|---|---|---|---|---|---|");
+        for spec in configurations() {
+            for (start, x0) in [("cold", None), ("warm", Some(&sys.x0))] {
+                let label = spec.label();
+                let t0 = Instant::now();
+                let row = spec.build(&sys.a).and_then(|mut s| {
+                    let t1 = Instant::now();
+                    s.setup(&sys.a)?;
+                    let setup = t1.elapsed().as_secs_f64();
+                    let mut x = x0.cloned().unwrap_or_else(|| vec![0.0; sys.a.n]);
+                    let st = s.solve(&sys.a, &sys.b, &mut x)?;
+                    let err = x
+                        .iter()
+                        .zip(&reference)
+                        .map(|(p, q)| (p - q) * (p - q))
+                        .sum::<f64>()
+                        .sqrt()
+                        / rn;
+                    Ok((setup, st, err))
+                });
+                let _ = t0;
+                match row {
+                    Ok((setup, st, err)) => {
+                        let _ = writeln!(
+                            table,
+                            "| {label} | {start} | {:.2} | {:.2} | {} | {:.1e} | {:.1e} |",
+                            setup * 1e3,
+                            st.solve_s * 1e3,
+                            st.iterations,
+                            st.relative_residual,
+                            err
+                        );
+                        let _ = writeln!(
+                            csv,
+                            "{},{label},{start},{},{},{},{:e},{:e}",
+                            sys.time_s,
+                            setup * 1e3,
+                            st.solve_s * 1e3,
+                            st.iterations,
+                            st.relative_residual,
+                            err
+                        );
+                        if start == "warm" && k + 1 == systems.len() {
+                            bars.push((label.clone(), (setup + st.solve_s) * 1e3));
+                        }
+                    }
+                    Err(m) => {
+                        let _ =
+                            writeln!(table, "| {label} | {start} | - | - | - | failed: {m} | - |");
+                        let _ = writeln!(csv, "{},{label},{start},,,,,", sys.time_s);
+                    }
+                }
+            }
+        }
+    }
+    output::write_atomic(&out.join("solvers.csv"), csv.as_bytes())?;
+    output::write_atomic(&out.join("solvers.md"), table.as_bytes())?;
+    let last_t = systems.last().map_or(0.0, |s| s.time_s);
+    plot::write_bar_chart(
+        &format!(
+            "{} {nx}x{ny}: setup + warm solve at t = {last_t:.0} s",
+            scene.name
+        ),
+        "time [ms] (log)",
+        &bars,
+        true,
+        &out.join("solvers.png"),
+    )?;
+    let _ = writeln!(table, "\nwrote {}/solvers.{{md,csv,png}}", out.display());
+    Ok(table)
+}
