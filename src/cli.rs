@@ -56,6 +56,23 @@ enum Command {
         #[arg(long)]
         quiet: bool,
     },
+    /// Run a scene at a sequence of settings and report speed against error.
+    Study {
+        /// Scene file.
+        scene: PathBuf,
+        /// Number of levels.
+        #[arg(long, default_value_t = 4)]
+        levels: usize,
+        /// What to vary.
+        #[arg(long, value_enum, default_value = "grid")]
+        vary: VaryArg,
+        /// Override a scene value (every level).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        sets: Vec<String>,
+        /// Output folder.
+        #[arg(long, default_value = "out/study")]
+        out: PathBuf,
+    },
     /// Capture a scene's pressure systems and run every registered solver configuration on them.
     Solvers {
         /// Scene file.
@@ -109,6 +126,15 @@ enum Command {
         #[arg(long)]
         quiet: bool,
     },
+}
+
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+enum VaryArg {
+    Grid,
+    Cfl,
+    Tolerance,
+    Limiter,
+    Solver,
 }
 
 #[derive(Debug, Clone, Copy, clap::ValueEnum)]
@@ -232,6 +258,32 @@ where
                 s.concentration.max,
                 out.display()
             ))
+        }
+        Some(Command::Study {
+            scene,
+            levels,
+            vary,
+            sets,
+            out,
+        }) => {
+            use crate::study::Vary;
+            let text = std::fs::read_to_string(&scene)
+                .with_context(|| format!("cannot read {}", scene.display()))?;
+            let base = scene
+                .parent()
+                .map(std::path::Path::to_path_buf)
+                .unwrap_or_default();
+            let vary = match vary {
+                VaryArg::Grid => Vary::Grid,
+                VaryArg::Cfl => Vary::Cfl,
+                VaryArg::Tolerance => Vary::Tolerance,
+                VaryArg::Limiter => Vary::Limiter,
+                VaryArg::Solver => Vary::Solver,
+            };
+            if !(2..=8).contains(&levels) {
+                bail!("--levels: expected 2 to 8, got {levels}");
+            }
+            Ok(crate::study::run(&text, &base, &sets, vary, levels, &out)?)
         }
         Some(Command::Solvers {
             scene,

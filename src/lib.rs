@@ -24,6 +24,7 @@ pub mod registry;
 pub mod run;
 pub mod scene;
 pub mod solvers_study;
+pub mod study;
 
 pub use error::{Error, ParamError};
 /// Re-exported so that plugin crates can register closures without naming `inventory` versions.
