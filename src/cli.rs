@@ -55,6 +55,9 @@ enum Command {
         /// No progress bar.
         #[arg(long)]
         quiet: bool,
+        /// Also run on a mesh coarser by 2 and report a Delta p error estimate.
+        #[arg(long)]
+        estimate_error: bool,
     },
     /// Run a scene at a sequence of settings and report speed against error.
     Study {
@@ -231,6 +234,7 @@ where
             sets,
             out,
             quiet,
+            estimate_error,
         }) => {
             let sc = Scene::load(&scene, &sets)?;
             let label = if sc.name.is_empty() {
@@ -244,20 +248,32 @@ where
                     out: Some(out.clone()),
                     progress: !quiet,
                     label,
+                    estimate_error,
                 },
             )?;
-            Ok(format!(
-                "{}: dp = {:.6} ({:.6e} Pa), {} steps, {:.2} s wall (solve {:.2} s), mass error {:.2e}, max C {:.4}\nwrote {}\n",
-                sc.name,
-                s.pressure_drop.dimensionless,
-                s.pressure_drop.pa,
-                s.steps,
-                s.wall_time_s,
-                s.time_per_phase_s.solve + s.time_per_phase_s.solver_setup,
-                s.mass_balance.relative_error,
-                s.concentration.max,
-                out.display()
-            ))
+            let est = s
+                .error_estimate
+                .as_ref()
+                .map(|e| {
+                    format!(
+                        "estimated discretisation error of dp: {:.3e} ({:.2e} relative; coarse run {:.4}, {:.2} s)\n",
+                        e.pressure_drop, e.relative, e.coarse_pressure_drop, e.wall_time_s
+                    )
+                })
+                .unwrap_or_default();
+            Ok(est
+                + &format!(
+                    "{}: dp = {:.6} ({:.6e} Pa), {} steps, {:.2} s wall (solve {:.2} s), mass error {:.2e}, max C {:.4}\nwrote {}\n",
+                    sc.name,
+                    s.pressure_drop.dimensionless,
+                    s.pressure_drop.pa,
+                    s.steps,
+                    s.wall_time_s,
+                    s.time_per_phase_s.solve + s.time_per_phase_s.solver_setup,
+                    s.mass_balance.relative_error,
+                    s.concentration.max,
+                    out.display()
+                ))
         }
         Some(Command::Study {
             scene,

@@ -79,7 +79,7 @@ pub fn table1() -> Vec<Table1Row> {
 /// One scene's result.
 #[derive(Debug, Clone)]
 pub struct PaperResult {
-    /// Scene name.
+    /// Scene name (`-mechanistic`: the standard scene with `bridging.type = "dynamic"`).
     pub name: String,
     /// Our Delta p (dimensionless).
     pub pressure_drop: f64,
@@ -89,8 +89,8 @@ pub struct PaperResult {
     pub wall_s: f64,
     /// Relative mass-balance error.
     pub mass_error: f64,
-    /// Solver share of the wall time.
-    pub solve_s: f64,
+    /// Time per phase [s].
+    pub phases: crate::impes::PhaseTimes,
 }
 
 /// Loads an embedded paper scene with overrides.
@@ -102,7 +102,24 @@ pub fn scene(name: &str, sets: &[String]) -> Result<Scene> {
     Scene::from_str_with(text, sets, Path::new("."))
 }
 
-/// Runs the eight scenes at nx x ny (with extra overrides), writes each run into `out/NAME/`, and
+/// The runs of the comparison: the eight scenes, then the four standard scenes with the
+/// mechanistic `dynamic` criterion (paper Section 2) in place of `kinematic`.
+pub fn runs() -> Vec<(String, &'static str, Vec<String>)> {
+    let mut v: Vec<(String, &'static str, Vec<String>)> = SCENES
+        .iter()
+        .map(|(n, _)| (n.to_string(), *n, Vec::new()))
+        .collect();
+    for (n, _) in SCENES.iter().filter(|(n, _)| n.ends_with("-standard")) {
+        v.push((
+            n.replace("-standard", "-mechanistic"),
+            *n,
+            vec!["bridging.type=dynamic".to_string()],
+        ));
+    }
+    v
+}
+
+/// Runs the comparison at nx x ny (with extra overrides), writes each run into `out/NAME/`, and
 /// returns the results plus the printed comparison table.
 pub fn compare(
     nx: usize,
@@ -112,14 +129,17 @@ pub fn compare(
     progress: bool,
 ) -> Result<(Vec<PaperResult>, String)> {
     let mut results = Vec::new();
-    for (name, _) in SCENES {
+    for (name, base, extra) in runs() {
         let mut all = vec![format!("grid.nx={nx}"), format!("grid.ny={ny}")];
+        all.extend(extra);
         all.extend_from_slice(sets);
-        let sc = scene(name, &all)?;
+        let mut sc = scene(base, &all)?;
+        sc.name = name.clone();
         let opts = RunOptions {
-            out: Some(out.join(name)),
+            out: Some(out.join(&name)),
             progress,
-            label: name.to_string(),
+            label: name.clone(),
+            estimate_error: false,
         };
         let s = run_scene(&sc, &opts)?;
         eprintln!(
@@ -131,12 +151,12 @@ pub fn compare(
             s.mass_balance.relative_error
         );
         results.push(PaperResult {
-            name: name.to_string(),
+            name,
             pressure_drop: s.pressure_drop.dimensionless,
             steps: s.steps,
             wall_s: s.wall_time_s,
             mass_error: s.mass_balance.relative_error,
-            solve_s: s.time_per_phase_s.solve + s.time_per_phase_s.solver_setup,
+            phases: s.time_per_phase_s,
         });
     }
     let table = format_table(&results, nx, ny);
@@ -145,7 +165,7 @@ pub fn compare(
     Ok((results, table))
 }
 
-/// Table 1 side by side with our values.
+/// Table 1 side by side with our values, and the cost of every run by phase.
 pub fn format_table(results: &[PaperResult], nx: usize, ny: usize) -> String {
     let mut s = String::new();
     let _ = writeln!(
@@ -154,9 +174,9 @@ pub fn format_table(results: &[PaperResult], nx: usize, ny: usize) -> String {
     );
     let _ = writeln!(
         s,
-        "| channel | particles | t_inj [min] | standard: paper | standard: proppant | dynamic: paper | dynamic: proppant |"
+        "| channel | particles | t_inj [min] | standard: paper | standard: proppant | dynamic (velocity window): paper | dynamic (velocity window): proppant | mechanistic dynamic: proppant |"
     );
-    let _ = writeln!(s, "|---|---|---|---|---|---|---|");
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|");
     let find = |n: String| {
         results
             .iter()
@@ -165,29 +185,42 @@ pub fn format_table(results: &[PaperResult], nx: usize, ny: usize) -> String {
             .unwrap_or_else(|| "-".into())
     };
     for row in table1() {
+        let stem = format!("{}-{}", row.channel, row.particles);
         let _ = writeln!(
             s,
-            "| {} | {} | {} | {} | {} | {} | {} |",
+            "| {} | {} | {} | {} | {} | {} | {} | {} |",
             row.channel,
             row.particles,
             row.injection_min,
             row.standard,
-            find(format!("{}-{}-standard", row.channel, row.particles)),
+            find(format!("{stem}-standard")),
             row.dynamic,
-            find(format!("{}-{}-dynamic", row.channel, row.particles)),
+            find(format!("{stem}-dynamic")),
+            find(format!("{stem}-mechanistic")),
         );
     }
     let _ = writeln!(
         s,
-        "\n| scene | steps | wall [s] | solver [s] | mass error |"
+        "\n| run | steps | wall [s] | assembly [ms/step] | solver setup [ms/step] | solve [ms/step] | transport [ms/step] | mass error |"
     );
-    let _ = writeln!(s, "|---|---|---|---|---|");
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|");
+    let mut total = 0.0;
     for r in results {
+        let per = |t: f64| 1e3 * t / r.steps.max(1) as f64;
+        total += r.wall_s;
         let _ = writeln!(
             s,
-            "| {} | {} | {:.2} | {:.2} | {:.1e} |",
-            r.name, r.steps, r.wall_s, r.solve_s, r.mass_error
+            "| {} | {} | {:.2} | {:.3} | {:.3} | {:.3} | {:.3} | {:.1e} |",
+            r.name,
+            r.steps,
+            r.wall_s,
+            per(r.phases.assembly),
+            per(r.phases.solver_setup),
+            per(r.phases.solve),
+            per(r.phases.transport),
+            r.mass_error
         );
     }
+    let _ = writeln!(s, "total wall time {total:.1} s");
     s
 }

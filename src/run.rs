@@ -22,6 +22,8 @@ pub struct RunOptions {
     pub progress: bool,
     /// Label shown before the progress bar.
     pub label: String,
+    /// Also run the scene on a mesh coarser by 2 and report a Delta p error estimate.
+    pub estimate_error: bool,
 }
 
 struct Recorder {
@@ -164,7 +166,27 @@ pub fn run_scene(scene: &Scene, opts: &RunOptions) -> Result<Summary> {
     if let Some(bar) = &rec.bar {
         bar.finish_and_clear();
     }
-    let summary = Summary::of(&sim, wall);
+    let mut summary = Summary::of(&sim, wall);
+    if opts.estimate_error && res.is_ok() {
+        let sets = [
+            format!("grid.nx={}", (scene.grid.nx / 2).max(2)),
+            format!("grid.ny={}", (scene.grid.ny / 2).max(2)),
+        ];
+        let text = scene.resolved_toml()?;
+        let coarse = Scene::from_str_with(&text, &sets, &scene.base_dir)?;
+        let mut c = Simulation::new(&coarse)?;
+        let t1 = Instant::now();
+        c.run(&mut crate::impes::Quiet)?;
+        let dpc = c.pressure_drop();
+        let dp = summary.pressure_drop.dimensionless;
+        let e = (dp - dpc).abs() / 3.0;
+        summary.error_estimate = Some(crate::output::summary::ErrorEstimate {
+            coarse_pressure_drop: dpc,
+            pressure_drop: e,
+            relative: e / dp.abs().max(1e-300),
+            wall_time_s: t1.elapsed().as_secs_f64(),
+        });
+    }
     if let Some(dir) = &opts.out {
         write_outputs(&sim, &summary, dir, &rec.csv, &rec.snapshots)?;
     }

@@ -229,3 +229,38 @@ fn solvers_study_runs_every_configuration_and_exports() {
     assert!(cli(&["solvers", p.to_str().unwrap(), "--at", "-1"]).is_err());
     let _ = std::fs::remove_dir_all(&out);
 }
+
+#[test]
+fn run_with_error_estimate_reports_it() {
+    let out = std::env::temp_dir().join(format!("proppant-ee-{}", std::process::id()));
+    let p = common::root().join("tests/scenes/base.toml");
+    let text = cli(&[
+        "run",
+        p.to_str().unwrap(),
+        "--quiet",
+        "--estimate-error",
+        "--set",
+        "grid.nx=40",
+        "--set",
+        "grid.ny=8",
+        "--set",
+        "injection.concentration=0.0",
+        "--out",
+        out.to_str().unwrap(),
+    ])
+    .unwrap();
+    assert!(text.contains("estimated discretisation error"), "{text}");
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let e = s["error_estimate"]["pressure_drop"].as_f64().unwrap();
+    // Clean fluid: the exact dp is 86.667; the estimate (dp - dp_coarse)/3 must bound the true
+    // error within a factor of two (second-order convergence, measured in tests/verification.rs).
+    let dp = s["pressure_drop"]["dimensionless"].as_f64().unwrap();
+    let exact = 12.0 * ((1.0f64 / 0.09) - 1.0) / 1.4;
+    let true_err = (dp - exact).abs();
+    assert!(
+        e > 0.5 * true_err && e < 2.0 * true_err,
+        "estimate {e:e}, true error {true_err:e}"
+    );
+    let _ = std::fs::remove_dir_all(&out);
+}

@@ -78,6 +78,23 @@ pub struct Summary {
     pub end_time_s: f64,
     /// Scales and dimensionless groups.
     pub scales: Scales,
+    /// Discretisation error estimate of Delta p (with `--estimate-error`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub error_estimate: Option<ErrorEstimate>,
+}
+
+/// A cheap error indicator from one coarser companion run.
+#[derive(Debug, Clone, Serialize)]
+pub struct ErrorEstimate {
+    /// Delta p of the companion run on the mesh coarsened by 2 in each direction.
+    pub coarse_pressure_drop: f64,
+    /// |dp - dp_coarse| / (2^p - 1) with the observed order p = 2 of the scheme (tests and
+    /// `proppant study` measure 1.98 on the clean and neutral scenes).
+    pub pressure_drop: f64,
+    /// The same relative to dp.
+    pub relative: f64,
+    /// Wall time of the companion run [s].
+    pub wall_time_s: f64,
 }
 
 impl Summary {
@@ -115,6 +132,7 @@ impl Summary {
             grid: [sim.grid.nx, sim.grid.ny],
             end_time_s: sim.time * sim.scales.time,
             scales: sim.scales.clone(),
+            error_estimate: None,
         }
     }
 }
