@@ -585,7 +585,8 @@ fn probe_section(name: &str, t: toml::Table) -> std::result::Result<(), String> 
 /// Applies one `key.path=value` override. The value is read as TOML (number, boolean, string in
 /// quotes, array) and otherwise taken as a bare string. Setting a closure's `type` to another name
 /// drops the parameters of the old one, so `--set bridging.type=kinematic --set bridging.factor=2.6`
-/// works whatever the file had.
+/// works whatever the file had; likewise `injection.flux` and `injection.velocity` replace each
+/// other.
 pub fn apply_set(table: &mut toml::Table, set: &str) -> Result<()> {
     let (path, raw) = set
         .split_once('=')
@@ -616,6 +617,14 @@ pub fn apply_set(table: &mut toml::Table, set: &str) -> Result<()> {
     let last = keys[keys.len() - 1];
     if last == "type" && cur.get("type") != Some(&value) {
         cur.clear();
+    }
+    // The inlet is given by one of two alternative keys: setting one drops the other.
+    if keys.len() == 2 && keys[0] == "injection" {
+        match last {
+            "velocity" => cur.remove("flux"),
+            "flux" => cur.remove("velocity"),
+            _ => None,
+        };
     }
     cur.insert(last.to_string(), value);
     Ok(())

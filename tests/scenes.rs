@@ -102,6 +102,9 @@ fn set_overrides_values_and_switches_closures() {
         t2.contains("factor = 2.6") && !t2.contains("critical_speed"),
         "{t2}"
     );
+    // The inlet flux replaces the inlet velocity.
+    let s = common::scene(&text, &["injection.flux=2e-3"]);
+    assert_eq!((s.injection.flux, s.injection.velocity), (Some(2e-3), None));
     // A bad --set names its key.
     let e = Scene::from_str_with(&text, &["grid.nx".into()], Path::new("."))
         .unwrap_err()
