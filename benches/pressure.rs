@@ -5,7 +5,6 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use proppant::grid::Grid;
 use proppant::impes::pressure::{PressureInputs, assemble};
 use proppant::linsolve::CsrMatrix;
-use proppant::registry::{self, Kind};
 
 /// The clean matrix (linear channel, C = 0) or the packed one: a band of cells at the packed-bed
 /// mobility across the whole section (1e6 contrast near the bridging line).
@@ -42,9 +41,7 @@ fn solvers(c: &mut Criterion) {
     for (nx, ny) in [(301, 101)] {
         for packed in [false, true] {
             let (a, b) = matrix(nx, ny, packed);
-            for e in registry::of_kind(Kind::LinearSolver) {
-                let spec: Box<dyn proppant::linsolve::LinearSolverSpec> =
-                    toml::Value::Table((e.default)()).try_into().unwrap();
+            for spec in proppant::solvers_study::configurations() {
                 let mut s = spec.build(&a).unwrap();
                 let name = format!(
                     "{}/{}/{nx}x{ny}",
@@ -52,11 +49,17 @@ fn solvers(c: &mut Criterion) {
                     if packed { "packed" } else { "clean" }
                 );
                 let mut x = vec![0.0; a.n];
+                // Configurations that do not converge on this matrix are reported, not timed.
+                s.setup(&a).unwrap();
+                if let Err(e) = s.solve(&a, &b, &mut x) {
+                    eprintln!("{name}: skipped ({e})");
+                    continue;
+                }
                 c.bench_function(&name, |bch| {
                     bch.iter(|| {
                         s.setup(&a).unwrap();
                         x.fill(0.0);
-                        s.solve(&a, &b, &mut x).unwrap()
+                        s.solve(&a, &b, &mut x).unwrap_or_else(|e| panic!("{e}"))
                     })
                 });
             }
