@@ -3,7 +3,7 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use proppant::grid::Grid;
-use proppant::impes::pressure::{PressureInputs, assemble};
+use proppant::impes::pressure::system_without_gravity;
 use proppant::linsolve::CsrMatrix;
 
 /// The clean matrix (linear channel, C = 0) or the packed one: a band of cells at the packed-bed
@@ -23,17 +23,7 @@ fn matrix(nx: usize, ny: usize, packed: bool) -> (CsrMatrix, Vec<f64>) {
         })
         .collect();
     let inlet = vec![g.dy; ny];
-    let inp = PressureInputs {
-        grid: &g,
-        mob: &mob,
-        rho: None,
-        bu: 0.0,
-        inlet: &inlet,
-        source: None,
-    };
-    let mut a = CsrMatrix::from_rows(&g.five_point_rows());
-    let (mut b, mut p_out) = (vec![0.0; g.cells()], vec![0.0; ny]);
-    assemble(&inp, &mut a, &mut b, &mut p_out, &mut []);
+    let (a, b) = system_without_gravity(&g, &mob, &inlet, None);
     (a, b)
 }
 

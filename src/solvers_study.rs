@@ -13,22 +13,36 @@ use crate::output::{self, plot};
 use crate::registry::{self, Kind};
 use crate::scene::Scene;
 
-/// Every solver configuration in the registry.
+/// Every solver configuration in the registry: each solver's default, and Krylov solvers (those
+/// with a `preconditioner` parameter) with every registered preconditioner.
 pub fn configurations() -> Vec<Box<dyn LinearSolverSpec>> {
+    configurations_with(|_| {})
+}
+
+/// The same, with `edit` applied to each configuration's TOML table of a Krylov solver first
+/// (e.g. to set `rtol`).
+pub fn configurations_with(edit: impl Fn(&mut toml::Table)) -> Vec<Box<dyn LinearSolverSpec>> {
     let mut out = Vec::new();
     for e in registry::of_kind(Kind::LinearSolver) {
         let base = (e.default)();
-        if base.contains_key("preconditioner") {
-            for pc in registry::of_kind(Kind::Preconditioner) {
-                let mut t = base.clone();
-                t.insert("preconditioner".into(), toml::Value::Table((pc.default)()));
-                if let Ok(s) = toml::Value::Table(t).try_into() {
-                    out.push(s);
-                }
-            }
-        } else if let Ok(s) = toml::Value::Table(base).try_into() {
-            out.push(s);
-        }
+        let tables: Vec<toml::Table> = if base.contains_key("preconditioner") {
+            registry::of_kind(Kind::Preconditioner)
+                .iter()
+                .map(|pc| {
+                    let mut t = base.clone();
+                    t.insert("preconditioner".into(), toml::Value::Table((pc.default)()));
+                    edit(&mut t);
+                    t
+                })
+                .collect()
+        } else {
+            vec![base]
+        };
+        out.extend(
+            tables
+                .into_iter()
+                .filter_map(|t| toml::Value::Table(t).try_into().ok()),
+        );
     }
     out
 }

@@ -4,9 +4,8 @@
 mod common;
 
 use proppant::grid::Grid;
-use proppant::impes::pressure::{PressureInputs, assemble};
+use proppant::impes::pressure::system_without_gravity;
 use proppant::linsolve::{CsrMatrix, LinearSolverSpec};
-use proppant::registry::{self, Kind};
 
 fn system(nx: usize, ny: usize, kind: &str) -> (CsrMatrix, Vec<f64>) {
     let g = Grid::new(nx, ny, 0.2);
@@ -35,43 +34,21 @@ fn system(nx: usize, ny: usize, kind: &str) -> (CsrMatrix, Vec<f64>) {
             }
         })
         .collect();
-    let inp = PressureInputs {
-        grid: &g,
-        mob: &mob,
-        rho: None,
-        bu: 0.0,
-        inlet: &inlet,
-        source: Some(&source),
-    };
-    let mut a = CsrMatrix::from_rows(&g.five_point_rows());
-    let (mut b, mut p_out) = (vec![0.0; g.cells()], vec![0.0; ny]);
-    assemble(&inp, &mut a, &mut b, &mut p_out, &mut []);
+    let (a, b) = system_without_gravity(&g, &mob, &inlet, Some(&source));
     (a, b)
 }
 
-/// Every solver configuration: each solver's default, and for Krylov solvers every preconditioner.
+/// Every solver configuration of the registry, Krylov ones at `rtol` with room to converge.
 fn configurations(rtol: f64) -> Vec<Box<dyn LinearSolverSpec>> {
-    let mut out = Vec::new();
-    for e in registry::of_kind(Kind::LinearSolver) {
-        let base = (e.default)();
-        if base.contains_key("preconditioner") {
-            for pc in registry::of_kind(Kind::Preconditioner) {
-                let mut t = base.clone();
-                t.insert("preconditioner".into(), toml::Value::Table((pc.default)()));
-                t.insert("rtol".into(), toml::Value::Float(rtol));
-                t.insert("max_iterations".into(), toml::Value::Integer(20000));
-                if t.contains_key("restart") {
-                    // GMRES(30) with a weak preconditioner stagnates on these matrices (restarted
-                    // GMRES is not guaranteed to converge); equivalence is tested without restarts.
-                    t.insert("restart".into(), toml::Value::Integer(400));
-                }
-                out.push(toml::Value::Table(t).try_into().unwrap());
-            }
-        } else {
-            out.push(toml::Value::Table(base).try_into().unwrap());
+    proppant::solvers_study::configurations_with(|t| {
+        t.insert("rtol".into(), toml::Value::Float(rtol));
+        t.insert("max_iterations".into(), toml::Value::Integer(20000));
+        if t.contains_key("restart") {
+            // GMRES(30) with a weak preconditioner stagnates on these matrices (restarted
+            // GMRES is not guaranteed to converge); equivalence is tested without restarts.
+            t.insert("restart".into(), toml::Value::Integer(400));
         }
-    }
-    out
+    })
 }
 
 fn rel_diff(x: &[f64], r: &[f64]) -> f64 {

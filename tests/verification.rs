@@ -4,9 +4,9 @@
 mod common;
 
 use proppant::grid::Grid;
-use proppant::impes::pressure::{PressureInputs, assemble};
+use proppant::impes::pressure::system_without_gravity;
 use proppant::impes::{Quiet, Simulation};
-use proppant::linsolve::{Cholesky, CsrMatrix, LinearSolverSpec};
+use proppant::linsolve::{Cholesky, LinearSolverSpec};
 
 fn observed_orders(h: &[f64], e: &[f64]) -> Vec<f64> {
     (1..e.len())
@@ -71,17 +71,7 @@ fn manufactured_variable_coefficient_pressure_is_second_order() {
                 mm(0.0, y) * 2.0 * (k * y).cos() * g.dy
             })
             .collect();
-        let inp = PressureInputs {
-            grid: &g,
-            mob: &mob,
-            rho: None,
-            bu: 0.0,
-            inlet: &inlet,
-            source: Some(&source),
-        };
-        let mut a = CsrMatrix::from_rows(&g.five_point_rows());
-        let (mut b, mut p_out) = (vec![0.0; g.cells()], vec![0.0; n]);
-        assemble(&inp, &mut a, &mut b, &mut p_out, &mut []);
+        let (a, b) = system_without_gravity(&g, &mob, &inlet, Some(&source));
         let mut solver = Cholesky::default().build(&a).unwrap();
         solver.setup(&a).unwrap();
         let mut p = vec![0.0; g.cells()];

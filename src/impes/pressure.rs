@@ -134,6 +134,28 @@ pub fn assemble(
     }
 }
 
+/// The pressure system of a mobility field without gravity, for solver studies and tests:
+/// returns the matrix on the five-point pattern and the right-hand side.
+pub fn system_without_gravity(
+    grid: &Grid,
+    mob: &[f64],
+    inlet: &[f64],
+    source: Option<&[f64]>,
+) -> (CsrMatrix, Vec<f64>) {
+    let inp = PressureInputs {
+        grid,
+        mob,
+        rho: None,
+        bu: 0.0,
+        inlet,
+        source,
+    };
+    let mut a = CsrMatrix::from_rows(&grid.five_point_rows());
+    let (mut b, mut p_out) = (vec![0.0; grid.cells()], vec![0.0; grid.ny]);
+    assemble(&inp, &mut a, &mut b, &mut p_out, &mut []);
+    (a, b)
+}
+
 /// Face fluxes from the deviation `pd` = p' and `p_h` (ignored without gravity): `qx` (x-faces,
 /// positive along +x) and `qy` (y-faces, positive up), both total volume fluxes through the face
 /// (nondimensional). Writes the full pressure into `p` and the inlet boundary pressure of every
