@@ -40,9 +40,14 @@ pub struct Dynamic {
     /// `paper` or `consistent` equations (SPEC section 3).
     #[serde(default)]
     pub mode: Mode,
-    /// Tabulated log10 speeds and b_fl (computed by `prepare`).
+    /// b_fl on the log-spaced speed grid (computed by `prepare_for`).
     #[serde(skip)]
     table: Vec<f64>,
+    /// (b_fl - 1) / C_fl on the same grid, so a face needs no trigonometry.
+    #[serde(skip)]
+    slope: Vec<f64>,
+    #[serde(skip)]
+    slope0: f64,
     #[serde(skip)]
     lo: f64,
     #[serde(skip)]
@@ -83,6 +88,8 @@ impl Default for Dynamic {
             beta_deg: 0.0,
             mode: Mode::Paper,
             table: Vec::new(),
+            slope: Vec::new(),
+            slope0: 0.0,
             lo: 0.0,
             step: 0.0,
             b0: 0.0,
@@ -131,33 +138,39 @@ impl Dynamic {
                     .unwrap_or(1.0)
             })
             .collect();
+        let slope = |b: f64| (b - 1.0) / c_fl(b);
+        self.slope = self.table.iter().map(|&b| slope(b)).collect();
+        self.slope0 = slope(self.b0);
         Ok(())
     }
 
+    /// (b_fl, (b_fl - 1) / C_fl) at speed v, interpolated linearly in log10 v.
     #[inline]
-    fn b_fl_table(&self, v: f64) -> f64 {
+    fn lookup(&self, v: f64) -> (f64, f64) {
         if self.table.is_empty() {
             // Not prepared (used outside a scene): evaluate exactly for the paper's R = 5e-4 m.
-            return self.b_fl_exact(5e-4, v).unwrap_or(1.0);
+            let b = self.b_fl_exact(5e-4, v).unwrap_or(1.0);
+            return (b, (b - 1.0) / c_fl(b));
         }
         if v <= 0.0 {
-            return self.b0;
+            return (self.b0, self.slope0);
         }
-        let s = (v.log10() - self.lo) / self.step;
-        if s <= 0.0 {
-            return self.table[0];
-        }
+        let s = ((v.log10() - self.lo) / self.step).max(0.0);
         let k = s as usize;
         if k + 1 >= self.table.len() {
-            return self.table[self.table.len() - 1];
+            let last = self.table.len() - 1;
+            return (self.table[last], self.slope[last]);
         }
         let f = s - k as f64;
-        self.table[k] * (1.0 - f) + self.table[k + 1] * f
+        (
+            self.table[k] * (1.0 - f) + self.table[k + 1] * f,
+            self.slope[k] * (1.0 - f) + self.slope[k + 1] * f,
+        )
     }
 
     /// The tabulated b_fl(v) (after `prepare_for`), exposed for tests and plots.
     pub fn b_fl(&self, v: f64) -> f64 {
-        self.b_fl_table(v)
+        self.lookup(v).0
     }
 
     /// Builds the table for particles of diameter `d` [m].
@@ -177,8 +190,8 @@ impl BridgingCriterion for Dynamic {
             .zip(f.concentration)
             .zip(f.speed)
         {
-            let b = self.b_fl_table(v);
-            let wc = b.min(1.0 + c / c_fl(b) * (b - 1.0)) * d;
+            let (b, k) = self.lookup(v);
+            let wc = b.min(1.0 + c * k) * d;
             *o = if w > wc { 1.0 } else { 0.0 };
         }
     }
