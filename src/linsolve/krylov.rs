@@ -483,78 +483,68 @@ impl LinearSolver for KrylovSolver {
     }
 }
 
-#[typetag::serde(name = "cg")]
-impl LinearSolverSpec for Cg {
-    fn label(&self) -> String {
-        format!("cg+{}", self.preconditioner.label())
-    }
-    fn build(&self, a: &CsrMatrix) -> Result<Box<dyn LinearSolver>, String> {
-        Ok(Box::new(KrylovSolver::new(
-            Method::Cg,
-            self.rtol,
-            self.max_iterations,
-            self.preconditioner.build(a)?,
-            a.n,
-        )))
-    }
-    fn prepare(&mut self) -> Result<(), ParamError> {
-        check(self.rtol, self.max_iterations)
-    }
-    fn is_iterative(&self) -> bool {
-        true
-    }
-}
-
-#[typetag::serde(name = "bicgstab")]
-impl LinearSolverSpec for BiCgStab {
-    fn label(&self) -> String {
-        format!("bicgstab+{}", self.preconditioner.label())
-    }
-    fn build(&self, a: &CsrMatrix) -> Result<Box<dyn LinearSolver>, String> {
-        Ok(Box::new(KrylovSolver::new(
-            Method::BiCgStab,
-            self.rtol,
-            self.max_iterations,
-            self.preconditioner.build(a)?,
-            a.n,
-        )))
-    }
-    fn prepare(&mut self) -> Result<(), ParamError> {
-        check(self.rtol, self.max_iterations)
-    }
-    fn is_iterative(&self) -> bool {
-        true
-    }
-}
-
-#[typetag::serde(name = "gmres")]
-impl LinearSolverSpec for Gmres {
-    fn label(&self) -> String {
-        format!("gmres({})+{}", self.restart, self.preconditioner.label())
-    }
-    fn build(&self, a: &CsrMatrix) -> Result<Box<dyn LinearSolver>, String> {
-        Ok(Box::new(KrylovSolver::new(
-            Method::Gmres(self.restart),
-            self.rtol,
-            self.max_iterations,
-            self.preconditioner.build(a)?,
-            a.n,
-        )))
-    }
-    fn prepare(&mut self) -> Result<(), ParamError> {
-        check(self.rtol, self.max_iterations)?;
-        if self.restart == 0 {
-            return Err(ParamError::new(
-                "restart",
-                "expected an integer >= 1, got 0",
-            ));
+/// The `LinearSolverSpec` impl shared by the Krylov specs: `$label` and `$method` read the spec
+/// through `$s`; `$check` validates what is particular to the method.
+macro_rules! krylov_spec {
+    ($ty:ident, $name:literal, |$s:ident| $label:expr, $method:expr, $check:expr) => {
+        #[typetag::serde(name = $name)]
+        impl LinearSolverSpec for $ty {
+            fn label(&self) -> String {
+                let $s = self;
+                $label
+            }
+            fn build(&self, a: &CsrMatrix) -> Result<Box<dyn LinearSolver>, String> {
+                let $s = self;
+                let pc = $s.preconditioner.build(a)?;
+                Ok(Box::new(KrylovSolver::new(
+                    $method,
+                    $s.rtol,
+                    $s.max_iterations,
+                    pc,
+                    a.n,
+                )))
+            }
+            fn prepare(&mut self) -> Result<(), ParamError> {
+                check(self.rtol, self.max_iterations)?;
+                let $s = &*self;
+                let _ = $s;
+                $check
+            }
+            fn is_iterative(&self) -> bool {
+                true
+            }
         }
+    };
+}
+
+krylov_spec!(
+    Cg,
+    "cg",
+    |s| format!("cg+{}", s.preconditioner.label()),
+    Method::Cg,
+    Ok(())
+);
+krylov_spec!(
+    BiCgStab,
+    "bicgstab",
+    |s| format!("bicgstab+{}", s.preconditioner.label()),
+    Method::BiCgStab,
+    Ok(())
+);
+krylov_spec!(
+    Gmres,
+    "gmres",
+    |s| format!("gmres({})+{}", s.restart, s.preconditioner.label()),
+    Method::Gmres(s.restart),
+    if s.restart == 0 {
+        Err(ParamError::new(
+            "restart",
+            "expected an integer >= 1, got 0",
+        ))
+    } else {
         Ok(())
     }
-    fn is_iterative(&self) -> bool {
-        true
-    }
-}
+);
 
 crate::register_closure!(
     Kind::LinearSolver,
