@@ -186,6 +186,11 @@ pub struct Simulation<'s> {
     dt_last: f64,
     exposure: Vec<f64>,
     leak: Vec<f64>,
+    /// dw/dt per cell (empty for static walls).
+    dwdt: Vec<f64>,
+    wctx: WidthContext,
+    /// Cell, x-face and y-face centres, kept only for a time-dependent width.
+    centres: Option<[(Vec<f64>, Vec<f64>); 3]>,
 }
 
 fn run_err(sim_t: f64, step: usize, msg: impl Into<String>) -> Error {
@@ -400,6 +405,19 @@ impl<'s> Simulation<'s> {
             } else {
                 vec![0.0; n]
             },
+            dwdt: if sc.channel.width.is_static() {
+                Vec::new()
+            } else {
+                vec![0.0; n]
+            },
+            wctx,
+            centres: (!sc.channel.width.is_static()).then(|| {
+                [
+                    grid.cell_centres(),
+                    grid.xface_centres(),
+                    grid.yface_centres(),
+                ]
+            }),
             grid,
             scales,
             w,
@@ -556,6 +574,14 @@ impl<'s> Simulation<'s> {
                 *r = 1.0 + c * z;
             }
         }
+        if !self.dwdt.is_empty() {
+            let a = self.grid.area();
+            for (s, d) in self.source.iter_mut().zip(&self.dwdt) {
+                *s = -d * a;
+            }
+        } else if !self.source.is_empty() {
+            self.source.fill(0.0);
+        }
         if !self.leak.is_empty() {
             // Carter's 1/sqrt(t) is integrable: evaluate it half a step ahead.
             let t_si = (self.time + 0.5 * self.dt_last) * self.scales.time;
@@ -563,7 +589,7 @@ impl<'s> Simulation<'s> {
             let k = self.scales.length / (self.scales.width_scale * self.scales.velocity)
                 * self.grid.area();
             for (s, v) in self.source.iter_mut().zip(&self.leak) {
-                *s = -2.0 * v * k;
+                *s -= 2.0 * v * k;
             }
         }
         let inp = PressureInputs {
@@ -653,8 +679,64 @@ impl<'s> Simulation<'s> {
         dt * self.scene.numerics.cfl
     }
 
+    /// Moves a time-dependent aperture to the current time: w, the face apertures, the packing
+    /// capacity, C = m / w (particles are conserved; C is capped at C_max where walls squeeze a
+    /// pack), and dw/dt by a central difference (exact for widths linear in t).
+    fn update_width(&mut self) {
+        let Some(centres) = &self.centres else { return };
+        let sc = self.scene;
+        let t = self.time;
+        // Round-off eps |w| / h against truncation h^2 w'''/6: h = 1e-4 of the run balances both.
+        let h = 1e-4 * self.end_time().max(1e-12);
+        let eval = |(x, y): &(Vec<f64>, Vec<f64>), t: f64, out: &mut [f64]| {
+            sc.channel.width.evaluate(&self.wctx, x, y, t, out)
+        };
+        let mut wp = vec![0.0; self.w.len()];
+        let mut wm = vec![0.0; self.w.len()];
+        eval(&centres[0], t + h, &mut wp);
+        eval(&centres[0], (t - h).max(0.0), &mut wm);
+        let span = t + h - (t - h).max(0.0);
+        for k in 0..self.w.len() {
+            self.dwdt[k] = (wp[k] - wm[k]) / span;
+        }
+        let (mut w, mut wx, mut wy) = (
+            std::mem::take(&mut self.w),
+            std::mem::take(&mut self.wx),
+            std::mem::take(&mut self.wy),
+        );
+        eval(&centres[0], t, &mut w);
+        eval(&centres[1], t, &mut wx);
+        eval(&centres[2], t, &mut wy);
+        (self.w, self.wx, self.wy) = (w, wx, wy);
+        let cmax = sc.particles.max_concentration;
+        for k in 0..self.w.len() {
+            self.cap[k] = self.w[k] * cmax;
+            self.c[k] = (self.m[k] / self.w[k]).min(cmax);
+        }
+        for j in 0..self.grid.ny {
+            self.inlet[j] =
+                self.scales.inlet_velocity * self.wx[self.grid.xface(0, j)] * self.grid.dy;
+        }
+        if self.bridging_dep >= Dependence::Width {
+            let w0 = sc.channel.width_scale;
+            for (f, w) in self.face_w.iter_mut().zip(self.wx.iter().chain(&self.wy)) {
+                *f = w * w0;
+            }
+            if self.bridging_dep == Dependence::Width {
+                self.update_bridging();
+            }
+        }
+        if !self.settle_coef.is_empty() {
+            let (vst, dx) = (self.scales.settling_velocity, self.grid.dx);
+            for (c, w) in self.settle_coef.iter_mut().zip(&self.wy) {
+                *c = vst * w * dx;
+            }
+        }
+    }
+
     /// One IMPES step, at most `dt_max` long.
     pub fn step(&mut self, dt_max: f64) -> Result<StepInfo> {
+        self.update_width();
         let stats = self.solve_pressure()?;
         let dp = self.pressure_drop();
         let t0 = Instant::now();
@@ -767,6 +849,7 @@ impl<'s> Simulation<'s> {
             obs.on_step(self, &info)?;
         }
         // The reported pressure is that of the final state.
+        self.update_width();
         self.solve_pressure()?;
         if self.bridging_dep == Dependence::Flow {
             self.update_bridging();

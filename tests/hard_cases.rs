@@ -211,3 +211,77 @@ fn packed_front_grows_upstream() {
         (fronts[0], fronts.last())
     );
 }
+
+/// A test-only, time-dependent width: w = 1 + rate t (uniform), to check dw/dt in the pressure
+/// equation: the fluid volume balance says outflow = inflow - rate * area.
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+struct Breathing {
+    rate: f64,
+}
+
+impl Default for Breathing {
+    fn default() -> Self {
+        Self { rate: 0.5 }
+    }
+}
+
+#[typetag::serde(name = "breathing_test")]
+impl proppant::closures::width::WidthField for Breathing {
+    fn evaluate(
+        &self,
+        _: &proppant::closures::width::WidthContext,
+        _: &[f64],
+        _: &[f64],
+        t: f64,
+        out: &mut [f64],
+    ) {
+        out.fill(1.0 + self.rate * t);
+    }
+    fn is_static(&self) -> bool {
+        false
+    }
+}
+
+proppant::register_closure!(
+    proppant::registry::Kind::Width,
+    dyn proppant::closures::width::WidthField,
+    Breathing,
+    "breathing_test",
+    "w = 1 + rate t (test only)",
+    [("rate", "dw/dt [-]")]
+);
+
+#[test]
+fn opening_walls_take_up_fluid() {
+    let s = common::scene(
+        &common::base_scene(),
+        &[
+            "channel.width.type=breathing_test",
+            "channel.width.rate=0.5",
+            "grid.nx=20",
+            "grid.ny=4",
+            "bridging.type=none",
+            "numerics.end_time=400.0",
+            "injection.duration=400.0",
+        ],
+    );
+    let mut sim = Simulation::new(&s).unwrap();
+    let h = sim.grid.h;
+    let t_end = sim.end_time();
+    for _ in 0..20 {
+        sim.step(0.5 * (t_end - sim.time)).unwrap();
+        let g = &sim.grid;
+        let inflow: f64 = (0..g.ny).map(|j| sim.qx[g.xface(0, j)]).sum();
+        let outflow: f64 = (0..g.ny).map(|j| sim.qx[g.xface(g.nx, j)]).sum();
+        // Exact for a width linear in t up to the round-off of the central difference of dw/dt
+        // (eps |w| / h with h = 1e-4 t_end: ~1e-11) and of the solve (~1e-12).
+        assert!(
+            (outflow - (inflow - 0.5 * h)).abs() < 1e-10 * inflow,
+            "in {inflow} out {outflow}"
+        );
+    }
+    sim.run(&mut Quiet).unwrap();
+    check(&sim, "breathing");
+    // The aperture followed time: w = 1 + 0.5 t at the end.
+    assert!((sim.w[0] - (1.0 + 0.5 * sim.time)).abs() < 1e-12);
+}
