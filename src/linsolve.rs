@@ -63,11 +63,12 @@ impl CsrMatrix {
     /// y = A x.
     pub fn spmv(&self, x: &[f64], y: &mut [f64]) {
         for (i, yi) in y.iter_mut().enumerate().take(self.n) {
-            let mut s = 0.0;
-            for k in self.row_ptr[i]..self.row_ptr[i + 1] {
-                s += self.vals[k] * x[self.col_idx[k]];
-            }
-            *yi = s;
+            let (lo, hi) = (self.row_ptr[i], self.row_ptr[i + 1]);
+            *yi = self.col_idx[lo..hi]
+                .iter()
+                .zip(&self.vals[lo..hi])
+                .map(|(c, v)| v * x[*c])
+                .sum();
         }
     }
 

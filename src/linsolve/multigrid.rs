@@ -53,6 +53,7 @@ impl Default for Multigrid {
 
 struct Level {
     a: CsrMatrix,
+    inv_diag: Vec<f64>,
     /// Coarse index of every fine unknown of this level (to the next level).
     agg: Vec<usize>,
     /// For every stored entry of `a`, its position in the next level's values.
@@ -109,13 +110,16 @@ fn coarsen(a: &CsrMatrix, nx: usize) -> (CsrMatrix, Vec<usize>, Vec<usize>, usiz
     (c, agg, to_coarse, cx)
 }
 
-fn gauss_seidel(a: &CsrMatrix, b: &[f64], x: &mut [f64], forward: bool) {
+/// One Gauss-Seidel sweep (forward or backward) with the inverse diagonal precomputed; slices
+/// per row so the inner loop has no bounds checks.
+fn gauss_seidel(a: &CsrMatrix, inv_diag: &[f64], b: &[f64], x: &mut [f64], forward: bool) {
     let mut row = |i: usize| {
+        let (lo, hi) = (a.row_ptr[i], a.row_ptr[i + 1]);
         let mut s = b[i];
-        for p in a.row_ptr[i]..a.row_ptr[i + 1] {
-            s -= a.vals[p] * x[a.col_idx[p]];
+        for (c, v) in a.col_idx[lo..hi].iter().zip(&a.vals[lo..hi]) {
+            s -= v * x[*c];
         }
-        x[i] += s / a.vals[a.diag[i]];
+        x[i] += s * inv_diag[i];
     };
     if forward {
         (0..a.n).for_each(&mut row);
@@ -139,7 +143,7 @@ impl MgPc {
             let lv = &mut self.levels[l];
             lv.x.fill(0.0);
             for _ in 0..self.sweeps {
-                gauss_seidel(&lv.a, &lv.b, &mut lv.x, true);
+                gauss_seidel(&lv.a, &lv.inv_diag, &lv.b, &mut lv.x, true);
             }
             lv.a.spmv(&lv.x, &mut lv.r);
             for i in 0..lv.a.n {
@@ -160,7 +164,7 @@ impl MgPc {
             f.x[i] += w * c.x[f.agg[i]];
         }
         for _ in 0..self.sweeps {
-            gauss_seidel(&f.a, &f.b, &mut f.x, false);
+            gauss_seidel(&f.a, &f.inv_diag, &f.b, &mut f.x, false);
         }
     }
 }
@@ -176,9 +180,13 @@ impl Preconditioner for MgPc {
                 c.a.vals[q] += f.a.vals[p];
             }
         }
-        for (l, lv) in self.levels.iter().enumerate() {
-            if let Some(i) = (0..lv.a.n).find(|&i| !(lv.a.vals[lv.a.diag[i]] > 0.0)) {
-                return Err(format!("multigrid level {l}: diagonal {i} is not > 0"));
+        for (l, lv) in self.levels.iter_mut().enumerate() {
+            for i in 0..lv.a.n {
+                let d = lv.a.vals[lv.a.diag[i]];
+                if !(d > 0.0) {
+                    return Err(format!("multigrid level {l}: diagonal {i} is {d}, not > 0"));
+                }
+                lv.inv_diag[i] = 1.0 / d;
             }
         }
         let last = self.levels.last().ok_or("empty hierarchy")?;
@@ -216,6 +224,7 @@ impl PreconditionerSpec for Multigrid {
                     x: vec![0.0; n],
                     b: vec![0.0; n],
                     r: vec![0.0; n],
+                    inv_diag: vec![0.0; n],
                     a: cur,
                 });
                 break;
@@ -227,6 +236,7 @@ impl PreconditionerSpec for Multigrid {
                 x: vec![0.0; n],
                 b: vec![0.0; n],
                 r: vec![0.0; n],
+                inv_diag: vec![0.0; n],
                 a: cur,
             });
             cur = c;
