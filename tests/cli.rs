@@ -264,3 +264,36 @@ fn run_with_error_estimate_reports_it() {
     );
     let _ = std::fs::remove_dir_all(&out);
 }
+
+#[test]
+fn a_failing_run_stops_with_a_clear_error_and_keeps_its_outputs() {
+    let out = std::env::temp_dir().join(format!("proppant-fail-{}", std::process::id()));
+    let p = common::root().join("tests/scenes/base.toml");
+    let e = cli(&[
+        "run",
+        p.to_str().unwrap(),
+        "--quiet",
+        "--set",
+        "linear_solver.type=cg",
+        "--set",
+        "linear_solver.max_iterations=1",
+        "--set",
+        "linear_solver.preconditioner.type=none",
+        "--out",
+        out.to_str().unwrap(),
+    ])
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("linear solver `cg+none` failed") && e.contains("did not converge"),
+        "{e}"
+    );
+    // What was computed so far is written (whole files, no temporaries).
+    for f in ["summary.json", "timeseries.csv", "scene.resolved.toml"] {
+        assert!(out.join(f).exists(), "{f} missing");
+    }
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["steps"], 0);
+    let _ = std::fs::remove_dir_all(&out);
+}
