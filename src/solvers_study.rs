@@ -177,7 +177,6 @@ pub fn run(scene: &Scene, times: &[f64], out: &Path, export_dir: Option<&Path>) 
         for spec in configurations() {
             for (start, x0) in [("cold", None), ("warm", Some(&sys.x0))] {
                 let label = spec.label();
-                let t0 = Instant::now();
                 let row = spec.build(&sys.a).and_then(|mut s| {
                     let t1 = Instant::now();
                     s.setup(&sys.a)?;
@@ -193,7 +192,6 @@ pub fn run(scene: &Scene, times: &[f64], out: &Path, export_dir: Option<&Path>) 
                         / rn;
                     Ok((setup, st, err))
                 });
-                let _ = t0;
                 match row {
                     Ok((setup, st, err)) => {
                         let _ = writeln!(
