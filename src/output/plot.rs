@@ -279,6 +279,8 @@ pub fn write_domain_plot(
             .map(|p| p.v_up.max(p.v_cr))
             .fold(0.0, f64::max)
             .max(1e-30);
+        // The linear panel shows the region itself (V_cr above it is cut off); the log panel all.
+        let vmax_lin = pts.iter().map(|p| p.v_up).fold(0.0, f64::max).max(1e-30) * 1.3;
         let vmin_pos = pts
             .iter()
             .map(|p| p.v_up)
@@ -286,7 +288,7 @@ pub fn write_domain_plot(
             .fold(f64::INFINITY, f64::min)
             .min(vmax * 1e-6);
         macro_rules! panel {
-            ($area:expr, $yr:expr, $floor:expr, $fmt:expr) => {{
+            ($area:expr, $yr:expr, $floor:expr, $ymax:expr, $fmt:expr) => {{
                 let mut chart = ChartBuilder::on(&$area)
                     .margin(15)
                     .x_label_area_size(45)
@@ -317,7 +319,9 @@ pub fn write_domain_plot(
                     });
                 chart
                     .draw_series(LineSeries::new(
-                        pts.iter().map(|p| (p.w_over_d, p.v_cr.max(floor))),
+                        pts.iter()
+                            .filter(|p| p.v_cr <= $ymax)
+                            .map(|p| (p.w_over_d, p.v_cr.max(floor))),
                         RED.stroke_width(2),
                     ))
                     .map_err(|e| plot_err(path, e))?
@@ -347,11 +351,14 @@ pub fn write_domain_plot(
                     .map_err(|e| plot_err(path, e))?;
             }};
         }
-        panel!(left, 0.0..vmax * 1.05, 0.0, |v: &f64| format!("{v:.3e}"));
+        panel!(left, 0.0..vmax_lin, 0.0, vmax_lin, |v: &f64| format!(
+            "{v:.3e}"
+        ));
         panel!(
             right,
             (vmin_pos..vmax * 2.0).log_scale(),
             vmin_pos,
+            vmax * 2.0,
             |v: &f64| format!("{v:.0e}")
         );
         root.present().map_err(|e| plot_err(path, e))?;
