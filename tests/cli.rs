@@ -297,3 +297,51 @@ fn a_failing_run_stops_with_a_clear_error_and_keeps_its_outputs() {
     assert_eq!(s["steps"], 0);
     let _ = std::fs::remove_dir_all(&out);
 }
+
+#[test]
+fn study_of_the_clean_channel_shows_second_order() {
+    let out = std::env::temp_dir().join(format!("proppant-study-{}", std::process::id()));
+    let p = common::root().join("tests/scenes/base.toml");
+    let text = cli(&[
+        "study",
+        p.to_str().unwrap(),
+        "--levels",
+        "4",
+        "--set",
+        "grid.nx=160",
+        "--set",
+        "grid.ny=16",
+        "--set",
+        "injection.concentration=0.0",
+        "--out",
+        out.to_str().unwrap(),
+    ])
+    .unwrap();
+    let order: f64 = text
+        .lines()
+        .find_map(|l| l.strip_prefix("observed order of dp: "))
+        .and_then(|r| r.split(';').next())
+        .and_then(|v| v.trim().parse().ok())
+        .unwrap_or_else(|| panic!("{text}"));
+    // The clean-channel pressure drop converges at second order (tests/verification.rs).
+    assert!((order - 2.0).abs() < 0.2, "{text}");
+    assert!(out.join("study_base_grid.csv").exists() && out.join("study_base_grid.png").exists());
+    let text = cli(&[
+        "study",
+        p.to_str().unwrap(),
+        "--vary",
+        "limiter",
+        "--out",
+        out.to_str().unwrap(),
+    ])
+    .unwrap();
+    assert_eq!(
+        text.lines()
+            .filter(|l| l.starts_with("| ") && !l.starts_with("| setting"))
+            .count(),
+        5,
+        "{text}"
+    );
+    assert!(cli(&["study", p.to_str().unwrap(), "--levels", "1"]).is_err());
+    let _ = std::fs::remove_dir_all(&out);
+}
