@@ -28,10 +28,21 @@ fn matrix(nx: usize, ny: usize, packed: bool) -> (CsrMatrix, Vec<f64>) {
 }
 
 fn solvers(c: &mut Criterion) {
-    for (nx, ny) in [(301, 101)] {
+    for (nx, ny) in [(301, 101), (1201, 401)] {
         for packed in [false, true] {
             let (a, b) = matrix(nx, ny, packed);
             for spec in proppant::solvers_study::configurations() {
+                // At 1201 x 401 (481k unknowns) only the candidates for the fastest solve: the
+                // single-level preconditioners need thousands of iterations there.
+                let label = spec.label();
+                if nx > 301
+                    && !matches!(
+                        label.as_str(),
+                        "cholesky" | "cg+multigrid" | "cg+lagged_cholesky"
+                    )
+                {
+                    continue;
+                }
                 let mut s = spec.build(&a).unwrap();
                 let name = format!(
                     "{}/{}/{nx}x{ny}",
