@@ -191,6 +191,9 @@ pub struct Simulation<'s> {
     wctx: WidthContext,
     /// Cell, x-face and y-face centres, kept only for a time-dependent width.
     centres: Option<[(Vec<f64>, Vec<f64>); 3]>,
+    /// w(t + h) and w(t - h) per cell for dw/dt (allocated only for a time-dependent width).
+    w_ahead: Vec<f64>,
+    w_behind: Vec<f64>,
 }
 
 fn run_err(sim_t: f64, step: usize, msg: impl Into<String>) -> Error {
@@ -411,6 +414,16 @@ impl<'s> Simulation<'s> {
                 vec![0.0; n]
             },
             wctx,
+            w_ahead: if sc.channel.width.is_static() {
+                Vec::new()
+            } else {
+                vec![0.0; n]
+            },
+            w_behind: if sc.channel.width.is_static() {
+                Vec::new()
+            } else {
+                vec![0.0; n]
+            },
             centres: (!sc.channel.width.is_static()).then(|| {
                 [
                     grid.cell_centres(),
@@ -691,14 +704,17 @@ impl<'s> Simulation<'s> {
         let eval = |(x, y): &(Vec<f64>, Vec<f64>), t: f64, out: &mut [f64]| {
             sc.channel.width.evaluate(&self.wctx, x, y, t, out)
         };
-        let mut wp = vec![0.0; self.w.len()];
-        let mut wm = vec![0.0; self.w.len()];
+        let (mut wp, mut wm) = (
+            std::mem::take(&mut self.w_ahead),
+            std::mem::take(&mut self.w_behind),
+        );
         eval(&centres[0], t + h, &mut wp);
         eval(&centres[0], (t - h).max(0.0), &mut wm);
         let span = t + h - (t - h).max(0.0);
         for k in 0..self.w.len() {
             self.dwdt[k] = (wp[k] - wm[k]) / span;
         }
+        (self.w_ahead, self.w_behind) = (wp, wm);
         let (mut w, mut wx, mut wy) = (
             std::mem::take(&mut self.w),
             std::mem::take(&mut self.wx),

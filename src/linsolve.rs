@@ -174,10 +174,6 @@ pub trait PreconditionerSpec: Send + Sync + std::fmt::Debug {
     fn label(&self) -> String;
     /// Builds for the pattern of `a`.
     fn build(&self, a: &CsrMatrix) -> Result<Box<dyn Preconditioner>, String>;
-    /// True if the preconditioner is symmetric positive definite (usable with CG).
-    fn is_symmetric(&self) -> bool {
-        true
-    }
 }
 
 /// Times `f`.
