@@ -135,6 +135,11 @@ pub struct Simulation<'s> {
     /// Deviation from the column hydrostatic pressure (the solver's unknown; equals `p` without gravity).
     pub p_dev: Vec<f64>,
     p_h: Vec<f64>,
+    /// The solution of the solve before the last, and the times of the last two solves: the
+    /// initial guess of the next solve is their linear extrapolation in time.
+    p_prev: Vec<f64>,
+    solve_times: [f64; 2],
+    solves: usize,
     /// Cell aperture (nondimensional).
     pub w: Vec<f64>,
     /// x- and y-face apertures.
@@ -351,6 +356,9 @@ impl<'s> Simulation<'s> {
             m: vec![0.0; n],
             p: vec![0.0; n],
             p_dev: vec![0.0; n],
+            p_prev: vec![0.0; n],
+            solve_times: [0.0; 2],
+            solves: 0,
             p_h: vec![0.0; if gravity_on { n } else { 0 }],
             qx: vec![0.0; grid.xfaces()],
             qy: vec![0.0; grid.yfaces()],
@@ -628,6 +636,22 @@ impl<'s> Simulation<'s> {
                 solver: label(),
                 msg,
             })?;
+        // The pressure moves smoothly in time while a front sweeps through cells, so the linear
+        // extrapolation of the last two solutions starts an iterative solver several times closer
+        // than the last one alone (a direct solver ignores the guess).
+        let [t1, t2] = self.solve_times;
+        if self.solves >= 2 && t2 > t1 {
+            let ratio = (self.time - t2) / (t2 - t1);
+            for (p, q) in self.p_dev.iter_mut().zip(&mut self.p_prev) {
+                let cur = *p;
+                *p = cur + (cur - *q) * ratio;
+                *q = cur;
+            }
+        } else {
+            self.p_prev.copy_from_slice(&self.p_dev);
+        }
+        self.solve_times = [t2, self.time];
+        self.solves += 1;
         let stats = self
             .solver
             .solve(&self.matrix, &self.rhs, &mut self.p_dev)
@@ -674,15 +698,21 @@ impl<'s> Simulation<'s> {
         let (nx, ny) = (g.nx, g.ny);
         let mut dt = f64::INFINITY;
         let settle = !self.settle_coef.is_empty();
+        // Only what leaves k can drive w C below zero: inflow faces carry C_f >= 0 and do not count.
+        let out = |b: f64, q: f64, leaving: bool| if leaving { b * q.abs() } else { 0.0 };
         for j in 0..ny {
             for i in 0..nx {
                 let (fl, fr) = (g.xface(i, j), g.xface(i + 1, j));
                 let (fb, ft) = (g.yface(i, j), g.yface(i, j + 1));
-                let mut s = self.bx[fl] * self.qx[fl].abs() + self.bx[fr] * self.qx[fr].abs();
-                s += self.by[fb] * self.qy[fb].abs() + self.by[ft] * self.qy[ft].abs();
+                let (ql, qr, qb, qt) = (self.qx[fl], self.qx[fr], self.qy[fb], self.qy[ft]);
+                let mut s = out(self.bx[fl], ql, ql < 0.0) + out(self.bx[fr], qr, qr > 0.0);
+                s += out(self.by[fb], qb, qb < 0.0) + out(self.by[ft], qt, qt > 0.0);
                 if settle {
-                    s += self.by[fb] * self.settle_coef[fb].abs()
-                        + self.by[ft] * self.settle_coef[ft].abs();
+                    // Settling (coef > 0 downward) leaves through the bottom face, or the top one
+                    // for buoyant particles; walls carry no flux.
+                    let (cb, ct) = (self.settle_coef[fb], self.settle_coef[ft]);
+                    s += out(self.by[fb], cb, cb > 0.0 && j > 0);
+                    s += out(self.by[ft], ct, ct < 0.0 && j + 1 < ny);
                 }
                 if s > 0.0 {
                     dt = dt.min(g.area() * self.w[g.cell(i, j)] / (2.0 * s));

@@ -156,17 +156,19 @@ fn hindered_settling_in_a_closed_box() {
     }
 }
 
-/// The packing limiter: a packed cell takes no more particles (C never exceeds C_max), the cells
-/// packed against the bridge (their downstream face arrests, B = 0) stay packed, and the packed
-/// block attached to the bridge grows upstream.
-#[test]
-fn packed_front_grows_upstream() {
+/// Runs the packing scene at Courant number `cfl`: asserts that C never exceeds C_max and that
+/// the cell packed against the bridge stays packed; returns the bridge line, the upstream end of
+/// the exactly packed block after every step (once the bridge cell is packed), and the upstream
+/// end of the cells at 90% of C_max or more at the end.
+fn packing_run(cfl: f64) -> (usize, Vec<usize>, usize) {
+    let cfl = format!("numerics.cfl={cfl}");
     let s = paper(
         "linear-neutral-standard",
         &[
             "injection.concentration=0.3",
             "numerics.end_time=3000.0",
             "injection.duration=3000.0",
+            &cfl,
         ],
     );
     let mut sim = Simulation::new(&s).unwrap();
@@ -176,7 +178,6 @@ fn packed_front_grows_upstream() {
     let ib = (0..=nx)
         .find(|&i| sim.bx[sim.grid.xface(i, mid)] == 0.0)
         .unwrap();
-    assert_eq!(ib, 43, "bridge line at x = {}", ib as f64 / nx as f64);
     let packed = |sim: &Simulation<'_>, i: usize| sim.c[mid * nx + i] >= cmax * (1.0 - 1e-9);
     let mut fronts = Vec::new();
     let mut bridge_cell_packed = false;
@@ -200,6 +201,23 @@ fn packed_front_grows_upstream() {
         }
     }
     check(&sim, "packing");
+    let mut i = ib - 1;
+    while i > 0 && sim.c[mid * nx + i - 1] >= 0.9 * cmax {
+        i -= 1;
+    }
+    (ib, fronts, i)
+}
+
+/// The packing limiter: a packed cell takes no more particles (C never exceeds C_max), the cells
+/// packed against the bridge (their downstream face arrests, B = 0) stay packed, and the packed
+/// block attached to the bridge grows upstream. Checked at Courant number 0.45: nearer the bound
+/// the block keeps cells at 0.61-0.65 (the flux diverts around a cell whose Krieger viscosity is
+/// already 17x the fluid's), so a contiguous exactly packed block measures the time step; the
+/// block's extent does not (second test).
+#[test]
+fn packed_front_grows_upstream() {
+    let (ib, fronts, _) = packing_run(0.45);
+    assert_eq!(ib, 43, "bridge line at x = {}", ib as f64 / 60.0);
     assert!(fronts.len() > 10, "no packing");
     assert!(
         fronts.windows(2).all(|w| w[1] <= w[0]),
@@ -209,6 +227,23 @@ fn packed_front_grows_upstream() {
         fronts.last().unwrap() + 3 <= fronts[0],
         "the front did not grow upstream: {:?}",
         (fronts[0], fronts.last())
+    );
+}
+
+/// The extent of the packed block (cells at >= 90% of C_max) is the same to one cell at the
+/// default Courant number 0.9 and at 0.3, and it grew upstream from the bridge.
+#[test]
+fn packed_block_extent_is_time_step_independent() {
+    let (ib, fronts, coarse) = packing_run(0.9);
+    let (_, _, fine) = packing_run(0.3);
+    assert!(!fronts.is_empty(), "no packing");
+    assert!(
+        coarse.abs_diff(fine) <= 1,
+        "block to {coarse} (cfl 0.9) vs {fine} (0.3)"
+    );
+    assert!(
+        coarse + 10 <= ib,
+        "the block did not grow: {coarse} vs bridge {ib}"
     );
 }
 

@@ -6,9 +6,10 @@
 //!
 //! Time-step bound. With such a limiter every reconstructed face value of cell k lies in
 //! [0, 2 C_k], and every Godunov settling flux out of k is at most |v_St| w_f dx 2 C_k. So an Euler
-//! stage keeps w C >= 0 if dt <= A w_k / (2 sum_f (B_f |q_f| + B_f |v_St| w_f dx)) over all faces
-//! of k; in 1D with constant coefficients the same bound is the classical TVD condition
-//! (Courant number 1/2 for phi <= 2). SSP-RK2 is a convex combination of Euler stages, so the
+//! stage keeps w C >= 0 if dt <= A w_k / (2 sum_f (B_f |q_f| + B_f |v_St| w_f dx)) over the faces
+//! through which k loses particles (inflow faces carry face values >= 0 and only add); in 1D with
+//! constant coefficients the same bound is the classical TVD condition (Courant number 1/2 for
+//! phi <= 2). SSP-RK2 is a convex combination of Euler stages, so the
 //! bound carries over. The upper bound C <= C_max is enforced by the packing limiter, which scales
 //! the fluxes into a full cell conservatively (the same face flux leaves the donor).
 

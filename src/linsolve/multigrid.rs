@@ -1,18 +1,22 @@
 //! Geometric multigrid preconditioner for the five-point pressure matrix: 2 x 2 cell aggregation,
 //! Galerkin coarse operators A_c = P^T A P (so the 1e6 mobility contrast of packed bands is
-//! carried to every level by the operator itself, not by interpolated coefficients), symmetric
-//! Gauss-Seidel smoothing (forward before, backward after the coarse correction, so the V-cycle
-//! is a symmetric preconditioner usable with CG), and an exact Cholesky solve on the coarsest
-//! level. Piecewise-constant prolongation under-corrects smooth errors, so the coarse correction
-//! is scaled by an over-correction factor (Vanek's remedy for plain aggregation; symmetric, so
-//! the cycle stays a valid CG preconditioner). The hierarchy's patterns are built once; `setup`
-//! only re-sums values.
+//! carried to every level by the operator itself, not by interpolated coefficients), red-black
+//! Gauss-Seidel smoothing (red then black before, black then red after the coarse correction: the
+//! two smoothers are adjoint, so the V-cycle is a symmetric preconditioner usable with CG), and an
+//! exact banded Cholesky solve on the coarsest level. Piecewise-constant prolongation
+//! under-corrects smooth errors, so the coarse correction is scaled by an over-correction factor
+//! (Vanek's remedy for plain aggregation; symmetric, so the cycle stays a valid CG
+//! preconditioner).
+//!
+//! With piecewise-constant P the Galerkin product of a five-point operator is again five-point, so
+//! every level is stored as three diagonals (centre, east, north) instead of compressed rows: no
+//! index arrays and unit-stride, vectorised loops. Red-black ordering (rather than lexicographic)
+//! removes the serial dependence along a row, which made a lexicographic sweep latency-bound
+//! (one fused multiply-add per cell in sequence).
 
 use serde::{Deserialize, Serialize};
 
-use super::{
-    Cholesky, CsrMatrix, LinearSolver, LinearSolverSpec, Preconditioner, PreconditionerSpec,
-};
+use super::{CsrMatrix, Preconditioner, PreconditionerSpec};
 use crate::registry::Kind;
 
 /// Geometric multigrid V-cycle (see the module docs).
@@ -51,146 +55,431 @@ impl Default for Multigrid {
     }
 }
 
+/// A five-point symmetric operator on an nx x ny grid (x fastest): `d` the diagonal, `e[k]` the
+/// coupling of k and k + 1 (zero in the last column), `n[k]` that of k and k + nx (zero in the
+/// top row).
+#[derive(Debug, Clone)]
+struct Stencil {
+    nx: usize,
+    ny: usize,
+    d: Vec<f64>,
+    e: Vec<f64>,
+    n: Vec<f64>,
+}
+
+impl Stencil {
+    fn zeros(nx: usize, ny: usize) -> Self {
+        let len = nx * ny;
+        Self {
+            nx,
+            ny,
+            d: vec![0.0; len],
+            e: vec![0.0; len],
+            n: vec![0.0; len],
+        }
+    }
+
+    fn len(&self) -> usize {
+        self.nx * self.ny
+    }
+
+    /// r = b - A x, row by row: the row's own couplings, then those to the rows below and above.
+    fn residual(&self, b: &[f64], x: &[f64], r: &mut [f64]) {
+        let (nx, ny) = (self.nx, self.ny);
+        for j in 0..ny {
+            let o = j * nx;
+            let (xr, rr) = (&x[o..o + nx], &mut r[o..o + nx]);
+            let (d, e, br) = (&self.d[o..o + nx], &self.e[o..o + nx], &b[o..o + nx]);
+            rr[0] = br[0] - d[0] * xr[0];
+            for i in 1..nx {
+                rr[i] = br[i] - d[i] * xr[i] - e[i - 1] * xr[i - 1];
+            }
+            for i in 0..nx - 1 {
+                rr[i] -= e[i] * xr[i + 1];
+            }
+            if j > 0 {
+                let (xs, ns) = (&x[o - nx..o], &self.n[o - nx..o]);
+                for i in 0..nx {
+                    rr[i] -= ns[i] * xs[i];
+                }
+            }
+            if j + 1 < ny {
+                let (xs, ns) = (&x[o + nx..o + 2 * nx], &self.n[o..o + nx]);
+                for i in 0..nx {
+                    rr[i] -= ns[i] * xs[i];
+                }
+            }
+        }
+    }
+
+    /// The Galerkin operator of 2 x 2 aggregation (cells (2I, 2J) .. (2I + 1, 2J + 1)).
+    fn coarsen_into(&self, c: &mut Stencil) {
+        let (nx, ny, cx) = (self.nx, self.ny, c.nx);
+        c.d.fill(0.0);
+        c.e.fill(0.0);
+        c.n.fill(0.0);
+        for j in 0..ny {
+            for i in 0..nx {
+                let k = j * nx + i;
+                let ci = (j / 2) * cx + i / 2;
+                c.d[ci] += self.d[k];
+                if i + 1 < nx {
+                    // Inside the aggregate the coupling enters the coarse diagonal twice (A is
+                    // symmetric); across it, the coarse east coupling.
+                    if i % 2 == 0 {
+                        c.d[ci] += 2.0 * self.e[k];
+                    } else {
+                        c.e[ci] += self.e[k];
+                    }
+                }
+                if j + 1 < ny {
+                    if j % 2 == 0 {
+                        c.d[ci] += 2.0 * self.n[k];
+                    } else {
+                        c.n[ci] += self.n[k];
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Positions in a five-point CSR matrix's values of the entries a stencil reads.
+struct CsrMap {
+    d: Vec<usize>,
+    /// (k, k + 1) and (k + 1, k); usize::MAX in the last column.
+    e: Vec<(usize, usize)>,
+    /// (k, k + nx) and (k + nx, k); usize::MAX in the top row.
+    n: Vec<(usize, usize)>,
+}
+
+const NONE: usize = usize::MAX;
+
+impl CsrMap {
+    /// Maps the pattern of `a`, which must be the five-point pattern of an nx x ny grid.
+    fn new(a: &CsrMatrix, nx: usize) -> Result<Self, String> {
+        let ny = a.n / nx;
+        let find = |i: usize, j: usize| -> Option<usize> {
+            let (lo, hi) = (a.row_ptr[i], a.row_ptr[i + 1]);
+            a.col_idx[lo..hi].binary_search(&j).ok().map(|p| lo + p)
+        };
+        let mut m = CsrMap {
+            d: a.diag.clone(),
+            e: vec![(NONE, NONE); a.n],
+            n: vec![(NONE, NONE); a.n],
+        };
+        for k in 0..a.n {
+            let (i, j) = (k % nx, k / nx);
+            let mut expected = 1;
+            if i + 1 < nx {
+                m.e[k] = (find(k, k + 1).ok_or("")?, find(k + 1, k).ok_or("")?);
+                expected += 1;
+            }
+            if i > 0 {
+                expected += 1;
+            }
+            if j + 1 < ny {
+                m.n[k] = (find(k, k + nx).ok_or("")?, find(k + nx, k).ok_or("")?);
+                expected += 1;
+            }
+            if j > 0 {
+                expected += 1;
+            }
+            if a.row_ptr[k + 1] - a.row_ptr[k] != expected {
+                return Err(String::new());
+            }
+        }
+        Ok(m)
+    }
+
+    /// Reads the values of `a` into `s`; errors if `a` is not symmetric.
+    fn load(&self, a: &CsrMatrix, s: &mut Stencil) -> Result<(), String> {
+        let v = &a.vals;
+        let sym = |p: (usize, usize), k: usize, other: usize| -> Result<f64, String> {
+            if p.0 == NONE {
+                return Ok(0.0);
+            }
+            let (x, y) = (v[p.0], v[p.1]);
+            if (x - y).abs() > 1e-12 * x.abs().max(y.abs()) {
+                return Err(format!(
+                    "multigrid needs a symmetric matrix: A[{k},{other}] = {x} but A[{other},{k}] = {y}"
+                ));
+            }
+            Ok(x)
+        };
+        for k in 0..a.n {
+            s.d[k] = v[self.d[k]];
+            s.e[k] = sym(self.e[k], k, k + 1)?;
+            s.n[k] = sym(self.n[k], k, k + s.nx)?;
+        }
+        Ok(())
+    }
+}
+
+/// Banded Cholesky factor (bandwidth nx, lexicographic order) of the coarsest operator.
+struct Banded {
+    n: usize,
+    bw: usize,
+    /// Row k holds L[k][k - bw ..= k] at l[k * (bw + 1) ..].
+    l: Vec<f64>,
+}
+
+impl Banded {
+    fn new(n: usize, bw: usize) -> Self {
+        Self {
+            n,
+            bw,
+            l: vec![0.0; n * (bw + 1)],
+        }
+    }
+
+    /// L[k][j] for j in [k - bw, k].
+    fn at(&self, k: usize, j: usize) -> usize {
+        k * (self.bw + 1) + (j + self.bw - k)
+    }
+
+    fn factor(&mut self, s: &Stencil) -> Result<(), String> {
+        let (n, bw) = (self.n, self.bw);
+        self.l.fill(0.0);
+        for k in 0..n {
+            let d = self.at(k, k);
+            self.l[d] = s.d[k];
+            if k >= 1 && (k % s.nx) != 0 {
+                let p = self.at(k, k - 1);
+                self.l[p] = s.e[k - 1];
+            }
+            if k >= s.nx {
+                let p = self.at(k, k - s.nx);
+                self.l[p] = s.n[k - s.nx];
+            }
+        }
+        for k in 0..n {
+            let lo = k.saturating_sub(bw);
+            for j in lo..=k {
+                let jlo = j.saturating_sub(bw).max(lo);
+                let mut sum = self.l[self.at(k, j)];
+                for m in jlo..j {
+                    sum -= self.l[self.at(k, m)] * self.l[self.at(j, m)];
+                }
+                let p = self.at(k, j);
+                if j == k {
+                    if !(sum > 0.0) {
+                        return Err(format!(
+                            "multigrid: the coarsest operator is not positive definite (pivot {k}: {sum})"
+                        ));
+                    }
+                    self.l[p] = sum.sqrt();
+                } else {
+                    self.l[p] = sum / self.l[self.at(j, j)];
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn solve(&self, b: &[f64], x: &mut [f64]) {
+        let (n, bw) = (self.n, self.bw);
+        for k in 0..n {
+            let mut s = b[k];
+            for m in k.saturating_sub(bw)..k {
+                s -= self.l[self.at(k, m)] * x[m];
+            }
+            x[k] = s / self.l[self.at(k, k)];
+        }
+        for k in (0..n).rev() {
+            let mut s = x[k];
+            for m in k + 1..(k + bw + 1).min(n) {
+                s -= self.l[self.at(m, k)] * x[m];
+            }
+            x[k] = s / self.l[self.at(k, k)];
+        }
+    }
+}
+
 struct Level {
-    a: CsrMatrix,
-    inv_diag: Vec<f64>,
-    /// Coarse index of every fine unknown of this level (to the next level).
-    agg: Vec<usize>,
-    /// For every stored entry of `a`, its position in the next level's values.
-    to_coarse: Vec<usize>,
+    a: Stencil,
+    inv_d: Vec<f64>,
     x: Vec<f64>,
     b: Vec<f64>,
     r: Vec<f64>,
+    /// One grid row of partial sums, and one of zeros (the neighbours beyond a wall).
+    t: Vec<f64>,
+    zeros: Vec<f64>,
+}
+
+impl Level {
+    fn new(a: Stencil) -> Self {
+        let len = a.len();
+        let nx = a.nx;
+        Self {
+            a,
+            inv_d: vec![0.0; len],
+            x: vec![0.0; len],
+            b: vec![0.0; len],
+            r: vec![0.0; len],
+            t: vec![0.0; nx],
+            zeros: vec![0.0; nx],
+        }
+    }
+
+    fn refresh(&mut self, l: usize) -> Result<(), String> {
+        for k in 0..self.a.len() {
+            let d = self.a.d[k];
+            if !(d > 0.0) {
+                return Err(format!("multigrid level {l}: diagonal {k} is {d}, not > 0"));
+            }
+            self.inv_d[k] = 1.0 / d;
+        }
+        Ok(())
+    }
+
+    /// Updates the cells of one colour ((i + j) % 2 == colour) of row j from their neighbours,
+    /// all of the other colour: the whole row is computed with unit stride (vectorised) and only
+    /// that colour is stored. `zero_start`: x = 0 so far, the neighbours contribute nothing.
+    fn colour_row(&mut self, j: usize, colour: usize, zero_start: bool) {
+        let (nx, ny) = (self.a.nx, self.a.ny);
+        let (a, x, b, t, z) = (&self.a, &mut self.x, &self.b, &mut self.t, &self.zeros);
+        let o = j * nx;
+        let (br, inv) = (&b[o..o + nx], &self.inv_d[o..o + nx]);
+        let first = (j + colour) % 2;
+        if zero_start {
+            for i in (first..nx).step_by(2) {
+                x[o + i] = br[i] * inv[i];
+            }
+            return;
+        }
+        let (xb, nb) = if j > 0 {
+            (&x[o - nx..o], &a.n[o - nx..o])
+        } else {
+            (&z[..], &z[..])
+        };
+        let (xa, na) = if j + 1 < ny {
+            (&x[o + nx..o + 2 * nx], &a.n[o..o + nx])
+        } else {
+            (&z[..], &z[..])
+        };
+        for i in 0..nx {
+            t[i] = br[i] - nb[i] * xb[i] - na[i] * xa[i];
+        }
+        let (xr, e) = (&x[o..o + nx], &a.e[o..o + nx]);
+        if nx > 1 {
+            t[0] -= e[0] * xr[1];
+            t[nx - 1] -= e[nx - 2] * xr[nx - 2];
+            let (tm, em) = (&mut t[1..nx - 1], &e[..nx - 2]);
+            let (ec, xw, xe) = (&e[1..nx - 1], &xr[..nx - 2], &xr[2..]);
+            for i in 0..nx - 2 {
+                tm[i] -= em[i] * xw[i] + ec[i] * xe[i];
+            }
+        }
+        // A select over the whole row vectorises; a stride-2 store does not.
+        let xr = &mut x[o..o + nx];
+        for i in 0..nx {
+            let v = t[i] * inv[i];
+            xr[i] = if (i & 1) == first { v } else { xr[i] };
+        }
+    }
+
+    /// One red-black Gauss-Seidel sweep, `first` colour first. The second colour of row j - 1
+    /// only needs the first colour of rows j - 2 .. j, so both colours are done in one pass over
+    /// the rows (the three rows in use stay in cache).
+    fn sweep(&mut self, first: usize, zero_start: bool) {
+        let ny = self.a.ny;
+        for j in 0..ny {
+            self.colour_row(j, first, zero_start);
+            if j > 0 {
+                self.colour_row(j - 1, 1 - first, false);
+            }
+        }
+        self.colour_row(ny - 1, 1 - first, false);
+    }
 }
 
 struct MgPc {
     overcorrection: f64,
+    map: CsrMap,
     levels: Vec<Level>,
-    coarse: Box<dyn LinearSolver>,
+    coarse: Banded,
     sweeps: usize,
 }
 
 /// nx of a five-point matrix on an nx x ny grid numbered x fastest (row 0 = [0, 1, nx]).
 fn infer_nx(a: &CsrMatrix) -> Option<usize> {
+    if a.n == 0 {
+        return None;
+    }
     let r0 = &a.col_idx[a.row_ptr[0]..a.row_ptr[1]];
     let nx = match r0 {
         [0, 1, nx] => *nx,
         [0, 1] => a.n,
         [0, nx] => 1.max(*nx),
+        [0] => 1,
         _ => return None,
     };
     (nx > 0 && a.n % nx == 0).then_some(nx)
-}
-
-/// The Galerkin pattern of 2 x 2 aggregation of an nx x ny grid operator.
-fn coarsen(a: &CsrMatrix, nx: usize) -> (CsrMatrix, Vec<usize>, Vec<usize>, usize) {
-    let ny = a.n / nx;
-    let (cx, cy) = (nx.div_ceil(2), ny.div_ceil(2));
-    let agg: Vec<usize> = (0..a.n).map(|k| (k / nx / 2) * cx + (k % nx) / 2).collect();
-    let mut rows: Vec<Vec<usize>> = vec![Vec::new(); cx * cy];
-    for i in 0..a.n {
-        for p in a.row_ptr[i]..a.row_ptr[i + 1] {
-            rows[agg[i]].push(agg[a.col_idx[p]]);
-        }
-    }
-    for r in &mut rows {
-        r.sort_unstable();
-        r.dedup();
-    }
-    let c = CsrMatrix::from_rows(&rows);
-    let mut to_coarse = vec![0; a.vals.len()];
-    for i in 0..a.n {
-        let ci = agg[i];
-        let cols = &c.col_idx[c.row_ptr[ci]..c.row_ptr[ci + 1]];
-        for p in a.row_ptr[i]..a.row_ptr[i + 1] {
-            let cj = agg[a.col_idx[p]];
-            to_coarse[p] = c.row_ptr[ci] + cols.binary_search(&cj).unwrap_or(0);
-        }
-    }
-    (c, agg, to_coarse, cx)
-}
-
-/// One Gauss-Seidel sweep (forward or backward) with the inverse diagonal precomputed; slices
-/// per row so the inner loop has no bounds checks.
-fn gauss_seidel(a: &CsrMatrix, inv_diag: &[f64], b: &[f64], x: &mut [f64], forward: bool) {
-    let mut row = |i: usize| {
-        let (lo, hi) = (a.row_ptr[i], a.row_ptr[i + 1]);
-        let mut s = b[i];
-        for (c, v) in a.col_idx[lo..hi].iter().zip(&a.vals[lo..hi]) {
-            s -= v * x[*c];
-        }
-        x[i] += s * inv_diag[i];
-    };
-    if forward {
-        (0..a.n).for_each(&mut row);
-    } else {
-        (0..a.n).rev().for_each(&mut row);
-    }
 }
 
 impl MgPc {
     fn cycle(&mut self, l: usize) {
         if l == self.levels.len() - 1 {
             let lv = &mut self.levels[l];
-            lv.x.fill(0.0);
-            // The coarsest matrix is SPD (Galerkin of SPD); a failure would already show in setup.
-            if self.coarse.solve(&lv.a, &lv.b, &mut lv.x).is_err() {
-                lv.x.fill(0.0);
-            }
+            self.coarse.solve(&lv.b, &mut lv.x);
             return;
         }
         {
             let lv = &mut self.levels[l];
             lv.x.fill(0.0);
-            for _ in 0..self.sweeps {
-                gauss_seidel(&lv.a, &lv.inv_diag, &lv.b, &mut lv.x, true);
+            // Red then black before, black then red after: the two smoothers are adjoint, so
+            // the cycle is symmetric.
+            for s in 0..self.sweeps {
+                lv.sweep(0, s == 0);
             }
-            lv.a.spmv(&lv.x, &mut lv.r);
-            for i in 0..lv.a.n {
-                lv.r[i] = lv.b[i] - lv.r[i];
-            }
+            lv.a.residual(&lv.b, &lv.x, &mut lv.r);
         }
         let (fine, coarse) = self.levels.split_at_mut(l + 1);
         let (f, c) = (&fine[l], &mut coarse[0]);
-        c.b.fill(0.0);
-        for i in 0..f.a.n {
-            c.b[f.agg[i]] += f.r[i];
-        }
+        restrict(f.a.nx, f.a.ny, c.a.nx, &f.r, &mut c.b);
         self.cycle(l + 1);
         let (fine, coarse) = self.levels.split_at_mut(l + 1);
         let (f, c) = (&mut fine[l], &coarse[0]);
         let w = self.overcorrection;
-        for i in 0..f.a.n {
-            f.x[i] += w * c.x[f.agg[i]];
+        let (nx, cx) = (f.a.nx, c.a.nx);
+        for j in 0..f.a.ny {
+            let xc = &c.x[(j / 2) * cx..(j / 2) * cx + cx];
+            let xr = &mut f.x[j * nx..(j + 1) * nx];
+            for (i, x) in xr.iter_mut().enumerate() {
+                *x += w * xc[i / 2];
+            }
         }
         for _ in 0..self.sweeps {
-            gauss_seidel(&f.a, &f.inv_diag, &f.b, &mut f.x, false);
+            f.sweep(1, false);
+        }
+    }
+}
+
+/// b_c = P^T r: the sum over each 2 x 2 aggregate.
+fn restrict(nx: usize, ny: usize, cx: usize, r: &[f64], bc: &mut [f64]) {
+    bc.fill(0.0);
+    for j in 0..ny {
+        let row = &r[j * nx..(j + 1) * nx];
+        let out = &mut bc[(j / 2) * cx..(j / 2) * cx + cx];
+        for (i, v) in row.iter().enumerate() {
+            out[i / 2] += v;
         }
     }
 }
 
 impl Preconditioner for MgPc {
     fn setup(&mut self, a: &CsrMatrix) -> Result<(), String> {
-        self.levels[0].a.vals.copy_from_slice(&a.vals);
+        self.map.load(a, &mut self.levels[0].a)?;
         for l in 0..self.levels.len() - 1 {
             let (fine, coarse) = self.levels.split_at_mut(l + 1);
-            let (f, c) = (&fine[l], &mut coarse[0]);
-            c.a.vals.fill(0.0);
-            for (p, &q) in f.to_coarse.iter().enumerate() {
-                c.a.vals[q] += f.a.vals[p];
-            }
+            fine[l].a.coarsen_into(&mut coarse[0].a);
         }
         for (l, lv) in self.levels.iter_mut().enumerate() {
-            for i in 0..lv.a.n {
-                let d = lv.a.vals[lv.a.diag[i]];
-                if !(d > 0.0) {
-                    return Err(format!("multigrid level {l}: diagonal {i} is {d}, not > 0"));
-                }
-                lv.inv_diag[i] = 1.0 / d;
-            }
+            lv.refresh(l)?;
         }
         let last = self.levels.last().ok_or("empty hierarchy")?;
-        self.coarse.setup(&last.a)
+        self.coarse.factor(&last.a)
     }
     fn apply(&mut self, r: &[f64], z: &mut [f64]) {
         self.levels[0].b.copy_from_slice(r);
@@ -211,43 +500,22 @@ impl PreconditionerSpec for Multigrid {
                 self.overcorrection, self.sweeps
             ));
         }
-        let mut nx =
-            infer_nx(a).ok_or("multigrid needs the five-point matrix of an nx x ny grid")?;
-        let mut levels = Vec::new();
-        let mut cur = a.clone();
-        loop {
-            let n = cur.n;
-            if n <= self.coarsest.max(4) || levels.len() >= 20 {
-                levels.push(Level {
-                    agg: Vec::new(),
-                    to_coarse: Vec::new(),
-                    x: vec![0.0; n],
-                    b: vec![0.0; n],
-                    r: vec![0.0; n],
-                    inv_diag: vec![0.0; n],
-                    a: cur,
-                });
-                break;
-            }
-            let (c, agg, to_coarse, cx) = coarsen(&cur, nx);
-            levels.push(Level {
-                agg,
-                to_coarse,
-                x: vec![0.0; n],
-                b: vec![0.0; n],
-                r: vec![0.0; n],
-                inv_diag: vec![0.0; n],
-                a: cur,
-            });
-            cur = c;
-            nx = cx;
+        let shape = "multigrid needs the five-point matrix of an nx x ny grid";
+        let nx = infer_nx(a).ok_or(shape)?;
+        let map = CsrMap::new(a, nx).map_err(|_| shape.to_string())?;
+        let (mut nx, mut ny) = (nx, a.n / nx);
+        let mut levels = vec![Level::new(Stencil::zeros(nx, ny))];
+        while nx * ny > self.coarsest.max(4) && (nx > 1 || ny > 1) && levels.len() < 30 {
+            (nx, ny) = (nx.div_ceil(2), ny.div_ceil(2));
+            levels.push(Level::new(Stencil::zeros(nx, ny)));
         }
-        let coarse = Cholesky::default().build(&levels[levels.len() - 1].a)?;
+        let coarse = Banded::new(nx * ny, nx);
         Ok(Box::new(MgPc {
             overcorrection: self.overcorrection,
+            map,
             levels,
             coarse,
-            sweeps: self.sweeps.max(1),
+            sweeps: self.sweeps,
         }))
     }
 }
@@ -257,7 +525,7 @@ crate::register_closure!(
     dyn PreconditionerSpec,
     Multigrid,
     "multigrid",
-    "geometric V-cycle: 2x2 aggregation, Galerkin coarse operators, symmetric Gauss-Seidel",
+    "geometric V-cycle: 2x2 aggregation, Galerkin coarse operators, red-black Gauss-Seidel",
     [
         (
             "coarsest",
@@ -270,3 +538,83 @@ crate::register_closure!(
         )
     ]
 );
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A random-coefficient five-point SPD stencil, its CSR form, and a check that coarsening the
+    /// stencil equals P^T A P computed entry by entry.
+    #[test]
+    fn galerkin_and_coarse_solve() {
+        let (nx, ny) = (7, 5);
+        let mut s = Stencil::zeros(nx, ny);
+        let mut seed = 1u64;
+        let mut rnd = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((seed >> 11) as f64) / ((1u64 << 53) as f64)
+        };
+        for k in 0..nx * ny {
+            if k % nx + 1 < nx {
+                s.e[k] = -(0.1 + rnd());
+            }
+            if k / nx + 1 < ny {
+                s.n[k] = -(0.1 + rnd());
+            }
+        }
+        for k in 0..nx * ny {
+            let mut d = 0.5 - s.e[k] - s.n[k];
+            if k % nx > 0 {
+                d -= s.e[k - 1];
+            }
+            if k >= nx {
+                d -= s.n[k - nx];
+            }
+            s.d[k] = d;
+        }
+        let dense = |s: &Stencil| {
+            let n = s.len();
+            let mut m = vec![vec![0.0; n]; n];
+            for k in 0..n {
+                m[k][k] = s.d[k];
+                if k % s.nx + 1 < s.nx {
+                    m[k][k + 1] = s.e[k];
+                    m[k + 1][k] = s.e[k];
+                }
+                if k + s.nx < n {
+                    m[k][k + s.nx] = s.n[k];
+                    m[k + s.nx][k] = s.n[k];
+                }
+            }
+            m
+        };
+        let (cx, cy) = (nx.div_ceil(2), ny.div_ceil(2));
+        let mut c = Stencil::zeros(cx, cy);
+        s.coarsen_into(&mut c);
+        let (a, ac) = (dense(&s), dense(&c));
+        let agg = |k: usize| (k / nx / 2) * cx + (k % nx) / 2;
+        let mut ptap = vec![vec![0.0; cx * cy]; cx * cy];
+        for i in 0..nx * ny {
+            for j in 0..nx * ny {
+                ptap[agg(i)][agg(j)] += a[i][j];
+            }
+        }
+        for i in 0..cx * cy {
+            for j in 0..cx * cy {
+                assert!((ptap[i][j] - ac[i][j]).abs() < 1e-14, "({i},{j})");
+            }
+        }
+        // The banded factor solves the fine operator exactly (to round-off).
+        let mut ch = Banded::new(nx * ny, nx);
+        ch.factor(&s).unwrap();
+        let b: Vec<f64> = (0..nx * ny).map(|k| (k as f64).sin()).collect();
+        let mut x = vec![0.0; nx * ny];
+        ch.solve(&b, &mut x);
+        let mut r = vec![0.0; nx * ny];
+        s.residual(&b, &x, &mut r);
+        let rn = r.iter().map(|v| v * v).sum::<f64>().sqrt();
+        assert!(rn < 1e-13, "{rn}");
+    }
+}
