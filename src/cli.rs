@@ -108,6 +108,25 @@ enum Command {
         #[arg(long, default_value = "out/bridging-map")]
         out: PathBuf,
     },
+    /// Benchmark whole runs: the eight paper scenes, per-scene wall time, steps and time per
+    /// step by phase, and the cost of closures that are off.
+    Bench {
+        /// Cells along x.
+        #[arg(long, default_value_t = 301)]
+        nx: usize,
+        /// Cells along y.
+        #[arg(long, default_value_t = 101)]
+        ny: usize,
+        /// Scenes run at once (one thread each).
+        #[arg(long, default_value_t = 2)]
+        jobs: usize,
+        /// Override a value in every scene, e.g. --set linear_solver.type=cholesky.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        sets: Vec<String>,
+        /// Output folder for bench.md and bench.csv.
+        #[arg(long, default_value = "out/bench")]
+        out: PathBuf,
+    },
     /// Run the paper's eight scenes and print Table 1 beside the paper's values.
     Paper {
         /// The paper's 301 x 101 mesh (default: 150 x 50).
@@ -339,6 +358,18 @@ where
                 ModeArg::Consistent => crate::mechanics::Mode::Consistent,
             };
             Ok(crate::bridging_map::run(packing, mode, &sets, &out)?)
+        }
+        Some(Command::Bench {
+            nx,
+            ny,
+            jobs,
+            sets,
+            out,
+        }) => {
+            if nx < 2 || ny < 2 || !(1..=64).contains(&jobs) {
+                bail!("bench: --nx and --ny must be >= 2 and --jobs in 1..=64");
+            }
+            Ok(crate::bench::run(nx, ny, jobs, &sets, &out)?)
         }
         Some(Command::Paper {
             full,

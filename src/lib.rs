@@ -10,6 +10,7 @@
 //! Plugin crates under `plugins/` add closures by implementing the traits in [`closures`] and
 //! registering them with [`register_closure!`]; the application crate `plugins/app` links them all.
 
+pub mod bench;
 pub mod bridging_map;
 pub mod cli;
 pub mod closures;

@@ -165,6 +165,11 @@ pub trait Preconditioner: Send {
     fn apply(&mut self, r: &[f64], z: &mut [f64]);
     /// Told the iteration count of each solve (lagged preconditioners refresh on it).
     fn feedback(&mut self, _iterations: usize) {}
+    /// y = A x with the preconditioner's own copy of the matrix (taken in `setup`), for one that
+    /// holds a cheaper form than compressed rows; false if it holds none.
+    fn apply_operator(&self, _x: &[f64], _y: &mut [f64]) -> bool {
+        false
+    }
 }
 
 /// Serialisable preconditioner choice (`[linear_solver.preconditioner] type = "..."`).

@@ -13,8 +13,11 @@ use super::{
 use crate::ParamError;
 use crate::registry::Kind;
 
+/// 1e-8: on the paper's linear neutral scene at 301 x 101 the pressure drop then differs from a
+/// 1e-10 or 1e-12 solve by under 1e-11 relative, 1e4 times below the discretisation error (4e-7
+/// relative against the Richardson value of `proppant study`); 1e-10 costs 25% more iterations.
 fn default_rtol() -> f64 {
-    1e-10
+    1e-8
 }
 fn default_max_it() -> usize {
     5000
@@ -191,18 +194,24 @@ impl KrylovSolver {
         let [r, z, p, q] = &mut self.work[..] else {
             unreachable!()
         };
-        a.spmv(x, q);
+        let pc = &mut self.pc;
+        let spmv = |pc: &dyn Preconditioner, x: &[f64], y: &mut [f64]| {
+            if !pc.apply_operator(x, y) {
+                a.spmv(x, y);
+            }
+        };
+        spmv(pc.as_ref(), x, q);
         for i in 0..a.n {
             r[i] = b[i] - q[i];
         }
         if stop.met(norm(r), x) {
             return Ok(0);
         }
-        self.pc.apply(r, z);
+        pc.apply(r, z);
         p.copy_from_slice(z);
         let mut rz = dot(r, z);
         for it in 1..=self.max_it {
-            a.spmv(p, q);
+            spmv(pc.as_ref(), p, q);
             let pq = dot(p, q);
             if !(pq > 0.0) {
                 return Err(format!(
@@ -217,7 +226,7 @@ impl KrylovSolver {
             if stop.met(norm(r), x) {
                 return Ok(it);
             }
-            self.pc.apply(r, z);
+            pc.apply(r, z);
             let rz_new = dot(r, z);
             let beta = rz_new / rz;
             rz = rz_new;

@@ -59,23 +59,36 @@ impl Default for Multigrid {
 /// coupling of k and k + 1 (zero in the last column), `n[k]` that of k and k + nx (zero in the
 /// top row).
 #[derive(Debug, Clone)]
-struct Stencil {
+struct Stencil<T = f64> {
     nx: usize,
     ny: usize,
-    d: Vec<f64>,
-    e: Vec<f64>,
-    n: Vec<f64>,
+    d: Vec<T>,
+    e: Vec<T>,
+    n: Vec<T>,
 }
 
-impl Stencil {
+/// f64 for the operator and the Galerkin sums, f32 for what the cycle streams through.
+trait Real:
+    Copy
+    + Default
+    + std::ops::Add<Output = Self>
+    + std::ops::Sub<Output = Self>
+    + std::ops::Mul<Output = Self>
+    + std::ops::SubAssign
+{
+}
+impl Real for f64 {}
+impl Real for f32 {}
+
+impl<T: Real> Stencil<T> {
     fn zeros(nx: usize, ny: usize) -> Self {
         let len = nx * ny;
         Self {
             nx,
             ny,
-            d: vec![0.0; len],
-            e: vec![0.0; len],
-            n: vec![0.0; len],
+            d: vec![T::default(); len],
+            e: vec![T::default(); len],
+            n: vec![T::default(); len],
         }
     }
 
@@ -83,35 +96,55 @@ impl Stencil {
         self.nx * self.ny
     }
 
-    /// r = b - A x, row by row: the row's own couplings, then those to the rows below and above.
-    fn residual(&self, b: &[f64], x: &[f64], r: &mut [f64]) {
+    /// Row j of A x into `out`: the row's own couplings, then those to the rows below and above.
+    fn row_product(&self, j: usize, x: &[T], out: &mut [T]) {
         let (nx, ny) = (self.nx, self.ny);
-        for j in 0..ny {
-            let o = j * nx;
-            let (xr, rr) = (&x[o..o + nx], &mut r[o..o + nx]);
-            let (d, e, br) = (&self.d[o..o + nx], &self.e[o..o + nx], &b[o..o + nx]);
-            rr[0] = br[0] - d[0] * xr[0];
-            for i in 1..nx {
-                rr[i] = br[i] - d[i] * xr[i] - e[i - 1] * xr[i - 1];
+        let o = j * nx;
+        let xr = &x[o..o + nx];
+        let (d, e) = (&self.d[o..o + nx], &self.e[o..o + nx]);
+        out[0] = d[0] * xr[0];
+        for i in 1..nx {
+            out[i] = d[i] * xr[i] + e[i - 1] * xr[i - 1];
+        }
+        for i in 0..nx - 1 {
+            out[i] = out[i] + e[i] * xr[i + 1];
+        }
+        if j > 0 {
+            let (xs, ns) = (&x[o - nx..o], &self.n[o - nx..o]);
+            for i in 0..nx {
+                out[i] = out[i] + ns[i] * xs[i];
             }
-            for i in 0..nx - 1 {
-                rr[i] -= e[i] * xr[i + 1];
-            }
-            if j > 0 {
-                let (xs, ns) = (&x[o - nx..o], &self.n[o - nx..o]);
-                for i in 0..nx {
-                    rr[i] -= ns[i] * xs[i];
-                }
-            }
-            if j + 1 < ny {
-                let (xs, ns) = (&x[o + nx..o + 2 * nx], &self.n[o..o + nx]);
-                for i in 0..nx {
-                    rr[i] -= ns[i] * xs[i];
-                }
+        }
+        if j + 1 < ny {
+            let (xs, ns) = (&x[o + nx..o + 2 * nx], &self.n[o..o + nx]);
+            for i in 0..nx {
+                out[i] = out[i] + ns[i] * xs[i];
             }
         }
     }
 
+    /// y = A x.
+    fn product(&self, x: &[T], y: &mut [T]) {
+        let nx = self.nx;
+        for j in 0..self.ny {
+            self.row_product(j, x, &mut y[j * nx..(j + 1) * nx]);
+        }
+    }
+
+    /// r = b - A x.
+    fn residual(&self, b: &[T], x: &[T], r: &mut [T]) {
+        let nx = self.nx;
+        for j in 0..self.ny {
+            let rr = &mut r[j * nx..(j + 1) * nx];
+            self.row_product(j, x, rr);
+            for (ri, bi) in rr.iter_mut().zip(&b[j * nx..(j + 1) * nx]) {
+                *ri = *bi - *ri;
+            }
+        }
+    }
+}
+
+impl Stencil<f64> {
     /// The Galerkin operator of 2 x 2 aggregation (cells (2I, 2J) .. (2I + 1, 2J + 1)).
     fn coarsen_into(&self, c: &mut Stencil) {
         let (nx, ny, cx) = (self.nx, self.ny, c.nx);
@@ -297,22 +330,26 @@ impl Banded {
 }
 
 struct Level {
-    a: Stencil,
-    inv_d: Vec<f64>,
-    x: Vec<f64>,
-    b: Vec<f64>,
-    r: Vec<f64>,
+    /// The operator in f64: the Galerkin sums are formed from it (its rows sum to zero inside
+    /// the channel, so they cancel), and on the finest level it is the matrix itself.
+    a64: Stencil,
+    /// Its f32 copy, which the cycle streams through (half the bytes of the f64 one).
+    a: Stencil<f32>,
+    inv_d: Vec<f32>,
+    x: Vec<f32>,
+    b: Vec<f32>,
+    r: Vec<f32>,
     /// One grid row of partial sums, and one of zeros (the neighbours beyond a wall).
-    t: Vec<f64>,
-    zeros: Vec<f64>,
+    t: Vec<f32>,
+    zeros: Vec<f32>,
 }
 
 impl Level {
-    fn new(a: Stencil) -> Self {
-        let len = a.len();
-        let nx = a.nx;
+    fn new(nx: usize, ny: usize) -> Self {
+        let len = nx * ny;
         Self {
-            a,
+            a64: Stencil::zeros(nx, ny),
+            a: Stencil::zeros(nx, ny),
             inv_d: vec![0.0; len],
             x: vec![0.0; len],
             b: vec![0.0; len],
@@ -322,13 +359,33 @@ impl Level {
         }
     }
 
+    /// Rounds the operator to f32 so that it stays (weakly) diagonally dominant: the diagonal is
+    /// the sum of the rounded couplings' magnitudes plus the f64 excess d - sum |couplings|,
+    /// rounded up. A rounded diagonal alone could fall below the couplings in the rows that sum to
+    /// zero and make the smoothed operator indefinite.
     fn refresh(&mut self, l: usize) -> Result<(), String> {
-        for k in 0..self.a.len() {
-            let d = self.a.d[k];
+        let (nx, s) = (self.a64.nx, &self.a64);
+        for k in 0..s.len() {
+            let d = s.d[k];
             if !(d > 0.0) {
                 return Err(format!("multigrid level {l}: diagonal {k} is {d}, not > 0"));
             }
-            self.inv_d[k] = 1.0 / d;
+            let (e, n) = (s.e[k] as f32, s.n[k] as f32);
+            self.a.e[k] = e;
+            self.a.n[k] = n;
+            let mut off64 = s.e[k].abs() + s.n[k].abs();
+            let mut off32 = f64::from(e.abs()) + f64::from(n.abs());
+            if k % nx > 0 {
+                off64 += s.e[k - 1].abs();
+                off32 += f64::from(self.a.e[k - 1].abs());
+            }
+            if k >= nx {
+                off64 += s.n[k - nx].abs();
+                off32 += f64::from(self.a.n[k - nx].abs());
+            }
+            let d32 = ((off32 + (d - off64).max(0.0)) as f32).next_up();
+            self.a.d[k] = d32;
+            self.inv_d[k] = 1.0 / d32;
         }
         Ok(())
     }
@@ -399,6 +456,9 @@ struct MgPc {
     map: CsrMap,
     levels: Vec<Level>,
     coarse: Banded,
+    /// f64 right-hand side and solution of the coarsest solve.
+    cb: Vec<f64>,
+    cx: Vec<f64>,
     sweeps: usize,
 }
 
@@ -422,7 +482,13 @@ impl MgPc {
     fn cycle(&mut self, l: usize) {
         if l == self.levels.len() - 1 {
             let lv = &mut self.levels[l];
-            self.coarse.solve(&lv.b, &mut lv.x);
+            for (c, b) in self.cb.iter_mut().zip(&lv.b) {
+                *c = f64::from(*b);
+            }
+            self.coarse.solve(&self.cb, &mut self.cx);
+            for (x, c) in lv.x.iter_mut().zip(&self.cx) {
+                *x = *c as f32;
+            }
             return;
         }
         {
@@ -441,7 +507,7 @@ impl MgPc {
         self.cycle(l + 1);
         let (fine, coarse) = self.levels.split_at_mut(l + 1);
         let (f, c) = (&mut fine[l], &coarse[0]);
-        let w = self.overcorrection;
+        let w = self.overcorrection as f32;
         let (nx, cx) = (f.a.nx, c.a.nx);
         for j in 0..f.a.ny {
             let xc = &c.x[(j / 2) * cx..(j / 2) * cx + cx];
@@ -457,7 +523,7 @@ impl MgPc {
 }
 
 /// b_c = P^T r: the sum over each 2 x 2 aggregate.
-fn restrict(nx: usize, ny: usize, cx: usize, r: &[f64], bc: &mut [f64]) {
+fn restrict(nx: usize, ny: usize, cx: usize, r: &[f32], bc: &mut [f32]) {
     bc.fill(0.0);
     for j in 0..ny {
         let row = &r[j * nx..(j + 1) * nx];
@@ -470,21 +536,31 @@ fn restrict(nx: usize, ny: usize, cx: usize, r: &[f64], bc: &mut [f64]) {
 
 impl Preconditioner for MgPc {
     fn setup(&mut self, a: &CsrMatrix) -> Result<(), String> {
-        self.map.load(a, &mut self.levels[0].a)?;
+        self.map.load(a, &mut self.levels[0].a64)?;
         for l in 0..self.levels.len() - 1 {
             let (fine, coarse) = self.levels.split_at_mut(l + 1);
-            fine[l].a.coarsen_into(&mut coarse[0].a);
+            fine[l].a64.coarsen_into(&mut coarse[0].a64);
         }
         for (l, lv) in self.levels.iter_mut().enumerate() {
             lv.refresh(l)?;
         }
         let last = self.levels.last().ok_or("empty hierarchy")?;
-        self.coarse.factor(&last.a)
+        self.coarse.factor(&last.a64)
     }
     fn apply(&mut self, r: &[f64], z: &mut [f64]) {
-        self.levels[0].b.copy_from_slice(r);
+        // The cycle runs in f32: a preconditioner only needs a few digits, and the Krylov
+        // method, in f64, still converges to its tolerance.
+        for (b, r) in self.levels[0].b.iter_mut().zip(r) {
+            *b = *r as f32;
+        }
         self.cycle(0);
-        z.copy_from_slice(&self.levels[0].x);
+        for (z, x) in z.iter_mut().zip(&self.levels[0].x) {
+            *z = f64::from(*x);
+        }
+    }
+    fn apply_operator(&self, x: &[f64], y: &mut [f64]) -> bool {
+        self.levels[0].a64.product(x, y);
+        true
     }
 }
 
@@ -504,10 +580,10 @@ impl PreconditionerSpec for Multigrid {
         let nx = infer_nx(a).ok_or(shape)?;
         let map = CsrMap::new(a, nx).map_err(|_| shape.to_string())?;
         let (mut nx, mut ny) = (nx, a.n / nx);
-        let mut levels = vec![Level::new(Stencil::zeros(nx, ny))];
+        let mut levels = vec![Level::new(nx, ny)];
         while nx * ny > self.coarsest.max(4) && (nx > 1 || ny > 1) && levels.len() < 30 {
             (nx, ny) = (nx.div_ceil(2), ny.div_ceil(2));
-            levels.push(Level::new(Stencil::zeros(nx, ny)));
+            levels.push(Level::new(nx, ny));
         }
         let coarse = Banded::new(nx * ny, nx);
         Ok(Box::new(MgPc {
@@ -515,6 +591,8 @@ impl PreconditionerSpec for Multigrid {
             map,
             levels,
             coarse,
+            cb: vec![0.0; nx * ny],
+            cx: vec![0.0; nx * ny],
             sweeps: self.sweeps,
         }))
     }
