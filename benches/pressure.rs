@@ -68,6 +68,43 @@ fn solvers(c: &mut Criterion) {
     }
 }
 
+/// Scaling of the best configuration (CG + multigrid at the default rtol) from 30k to 1e6
+/// unknowns, clean and packed, against Cholesky up to 481k: prints the iterations and the cost
+/// per unknown of a cold setup + solve.
+fn scaling(c: &mut Criterion) {
+    let sizes = [(301, 101), (601, 201), (1201, 401), (1733, 577)];
+    for packed in [false, true] {
+        for (nx, ny) in sizes {
+            let (a, b) = matrix(nx, ny, packed);
+            let kind = if packed { "packed" } else { "clean" };
+            let mut specs: Vec<(&str, Box<dyn proppant::linsolve::LinearSolverSpec>)> = vec![(
+                "cg+multigrid",
+                toml::from_str("type = \"cg\"\n[preconditioner]\ntype = \"multigrid\"").unwrap(),
+            )];
+            if nx <= 1201 {
+                specs.push(("cholesky", toml::from_str("type = \"cholesky\"").unwrap()));
+            }
+            for (label, spec) in specs {
+                let mut s = spec.build(&a).unwrap();
+                let mut x = vec![0.0; a.n];
+                s.setup(&a).unwrap();
+                let st = s.solve(&a, &b, &mut x).unwrap();
+                eprintln!(
+                    "scaling/{label}/{kind}/{nx}x{ny}: {} unknowns, {} iterations, residual {:.1e}",
+                    a.n, st.iterations, st.relative_residual
+                );
+                c.bench_function(&format!("scaling/{label}/{kind}/{nx}x{ny}"), |bch| {
+                    bch.iter(|| {
+                        s.setup(&a).unwrap();
+                        x.fill(0.0);
+                        s.solve(&a, &b, &mut x).unwrap_or_else(|e| panic!("{e}"))
+                    })
+                });
+            }
+        }
+    }
+}
+
 fn impes_step(c: &mut Criterion) {
     let sc = proppant::paper::scene("linear-sand-standard", &[]).unwrap();
     let mut sim = proppant::impes::Simulation::new(&sc).unwrap();
@@ -82,6 +119,6 @@ fn impes_step(c: &mut Criterion) {
 criterion_group! {
     name = benches;
     config = Criterion::default().sample_size(10);
-    targets = solvers, impes_step
+    targets = solvers, scaling, impes_step
 }
 criterion_main!(benches);

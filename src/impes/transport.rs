@@ -231,17 +231,26 @@ impl Transport {
         let n = g.cells();
         let a_dt = g.area() / dt;
         self.stack.clear();
-        for k in 0..n {
-            let (inflow, outflow) = self.in_out(g, k);
-            if m[k] + (inflow - outflow) / a_dt > cap[k] {
-                self.stack.push(k);
-                self.queued[k] = true;
+        // First pass row by row (no index division): net inflow = l - r + b - t.
+        let (nx, ny) = (g.nx, g.ny);
+        for j in 0..ny {
+            let (fx, fb, ft) = (
+                &self.fx[j * (nx + 1)..(j + 1) * (nx + 1)],
+                &self.fy[j * nx..(j + 1) * nx],
+                &self.fy[(j + 1) * nx..(j + 2) * nx],
+            );
+            for i in 0..nx {
+                let k = j * nx + i;
+                let net = fx[i] - fx[i + 1] + fb[i] - ft[i];
+                if m[k] + net / a_dt > cap[k] {
+                    self.stack.push(k);
+                    self.queued[k] = true;
+                }
             }
         }
         const MAX_VISITS: u8 = 8;
         self.visits.fill(0);
         let mut work = 0usize;
-        let nx = g.nx;
         while let Some(k) = self.stack.pop() {
             self.queued[k] = false;
             work += 1;

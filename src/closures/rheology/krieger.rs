@@ -5,8 +5,13 @@ use crate::registry::Kind;
 
 fn power_law(c: &[f64], cmax: f64, exponent: f64, out: &mut [f64]) {
     for (o, &c) in out.iter_mut().zip(c) {
-        // max(.., 0): at and beyond C_max the viscosity is +inf, never NaN.
-        *o = (1.0 - c / cmax).max(0.0).powf(-exponent);
+        // max(.., 0): at and beyond C_max the viscosity is +inf, never NaN. Clear fluid (most of
+        // the channel for most of a run) skips the powf.
+        *o = if c == 0.0 {
+            1.0
+        } else {
+            (1.0 - c / cmax).max(0.0).powf(-exponent)
+        };
     }
 }
 
