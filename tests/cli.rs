@@ -345,3 +345,50 @@ fn study_of_the_clean_channel_shows_second_order() {
     assert!(cli(&["study", p.to_str().unwrap(), "--levels", "1"]).is_err());
     let _ = std::fs::remove_dir_all(&out);
 }
+
+/// `bench` runs the eight scenes on two threads: every run gives exactly the Delta p and the steps
+/// of the same scene run alone (the threads share nothing), and bench.csv lists the eight scenes
+/// and the four closure-cost variants.
+#[test]
+fn bench_on_two_jobs_matches_single_runs() {
+    let dir = std::env::temp_dir().join(format!("proppant-bench-{}", std::process::id()));
+    let out = cli(&[
+        "bench",
+        "--nx",
+        "24",
+        "--ny",
+        "8",
+        "--jobs",
+        "2",
+        "--out",
+        dir.to_str().unwrap(),
+    ])
+    .unwrap();
+    assert!(out.contains("wall in total"), "{out}");
+    let csv = std::fs::read_to_string(dir.join("bench.csv")).unwrap();
+    let rows: Vec<Vec<&str>> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect())
+        .collect();
+    assert_eq!(rows.iter().filter(|r| r[0] == "scenes").count(), 8);
+    assert_eq!(rows.iter().filter(|r| r[0] == "closure_cost").count(), 4);
+    for (name, _) in proppant::paper::SCENES {
+        let row = rows
+            .iter()
+            .find(|r| r[0] == "scenes" && r[1] == name)
+            .unwrap();
+        let sc = proppant::paper::scene(name, &["grid.nx=24".into(), "grid.ny=8".into()]).unwrap();
+        let mut sim = proppant::impes::Simulation::new(&sc).unwrap();
+        sim.run(&mut proppant::impes::Quiet).unwrap();
+        let dp: f64 = row[2].parse().unwrap();
+        assert!(
+            // The CSV keeps 10 significant digits (rounding: 5e-10 relative).
+            (dp - sim.pressure_drop()).abs() <= 1e-9 * dp.abs(),
+            "{name}: bench {dp} vs alone {}",
+            sim.pressure_drop()
+        );
+        assert_eq!(row[3], sim.step.to_string(), "{name}: steps");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
