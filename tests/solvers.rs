@@ -141,3 +141,30 @@ fn non_convergence_is_an_error() {
             .contains("did not converge")
     );
 }
+
+/// Multigrid settings beyond the registry default (W-cycle, one sweep, odd grid sizes whose last
+/// aggregates are 1 cell wide) still make CG agree with Cholesky, with the bound of
+/// `every_solver_agrees_with_cholesky`.
+#[test]
+fn multigrid_variants_agree_with_cholesky() {
+    for (nx, ny) in [(31, 11), (93, 27)] {
+        for kind in ["clean", "packed", "manufactured"] {
+            let (a, b) = system(nx, ny, kind);
+            let reference = direct(&proppant::linsolve::Cholesky::default(), &a, &b);
+            let attainable = rel_diff(
+                &direct(&proppant::linsolve::Lu::default(), &a, &b),
+                &reference,
+            );
+            let bound = 1e-8f64.max(100.0 * attainable);
+            for pc in ["cycle_index = 2", "sweeps = 1", "coarsest = 4"] {
+                let spec: Box<dyn LinearSolverSpec> = toml::from_str(&format!(
+                    "type = \"cg\"\nrtol = 1e-12\n[preconditioner]\ntype = \"multigrid\"\n{pc}"
+                ))
+                .unwrap();
+                let x = direct(spec.as_ref(), &a, &b);
+                let err = rel_diff(&x, &reference);
+                assert!(err < bound, "{pc} on {kind} {nx}x{ny}: {err:e} > {bound:e}");
+            }
+        }
+    }
+}

@@ -32,6 +32,13 @@ pub struct Multigrid {
     /// Scaling of the coarse correction, in (0, 2); 1.8 measured best on the paper's scenes.
     #[serde(default = "default_over")]
     pub overcorrection: f64,
+    /// Coarse cycles per level: 1 = V-cycle, 2 = W-cycle.
+    #[serde(default = "default_cycle_index")]
+    pub cycle_index: usize,
+}
+
+fn default_cycle_index() -> usize {
+    1
 }
 
 fn default_over() -> f64 {
@@ -51,6 +58,7 @@ impl Default for Multigrid {
             coarsest: default_coarse(),
             sweeps: default_sweeps(),
             overcorrection: default_over(),
+            cycle_index: default_cycle_index(),
         }
     }
 }
@@ -339,6 +347,8 @@ struct Level {
     x: Vec<f32>,
     b: Vec<f32>,
     r: Vec<f32>,
+    /// The W-cycle's running coarse solution.
+    acc: Vec<f32>,
     /// One grid row of partial sums, and one of zeros (the neighbours beyond a wall).
     t: Vec<f32>,
     zeros: Vec<f32>,
@@ -354,6 +364,7 @@ impl Level {
             x: vec![0.0; len],
             b: vec![0.0; len],
             r: vec![0.0; len],
+            acc: vec![0.0; len],
             t: vec![0.0; nx],
             zeros: vec![0.0; nx],
         }
@@ -460,6 +471,7 @@ struct MgPc {
     cb: Vec<f64>,
     cx: Vec<f64>,
     sweeps: usize,
+    cycle_index: usize,
 }
 
 /// nx of a five-point matrix on an nx x ny grid numbered x fastest (row 0 = [0, 1, nx]).
@@ -505,6 +517,22 @@ impl MgPc {
         let (f, c) = (&fine[l], &mut coarse[0]);
         restrict(f.a.nx, f.a.ny, c.a.nx, &f.r, &mut c.b);
         self.cycle(l + 1);
+        // W-cycle (cycle_index 2): further coarse cycles on the coarse residual equation. Two
+        // steps of a symmetric iteration from zero are again a symmetric operator.
+        if l + 2 < self.levels.len() {
+            for _ in 1..self.cycle_index {
+                let c = &mut self.levels[l + 1];
+                c.acc.copy_from_slice(&c.x);
+                c.a.residual(&c.b, &c.acc, &mut c.r);
+                std::mem::swap(&mut c.b, &mut c.r);
+                self.cycle(l + 1);
+                let c = &mut self.levels[l + 1];
+                std::mem::swap(&mut c.b, &mut c.r);
+                for (x, a) in c.x.iter_mut().zip(&c.acc) {
+                    *x += a;
+                }
+            }
+        }
         let (fine, coarse) = self.levels.split_at_mut(l + 1);
         let (f, c) = (&mut fine[l], &coarse[0]);
         let w = self.overcorrection as f32;
@@ -570,10 +598,13 @@ impl PreconditionerSpec for Multigrid {
         "multigrid".into()
     }
     fn build(&self, a: &CsrMatrix) -> Result<Box<dyn Preconditioner>, String> {
-        if !(self.overcorrection > 0.0 && self.overcorrection < 2.0) || self.sweeps == 0 {
+        if !(self.overcorrection > 0.0 && self.overcorrection < 2.0)
+            || self.sweeps == 0
+            || !(1..=2).contains(&self.cycle_index)
+        {
             return Err(format!(
-                "multigrid: overcorrection must be in (0, 2) and sweeps >= 1, got {} and {}",
-                self.overcorrection, self.sweeps
+                "multigrid: overcorrection must be in (0, 2), sweeps >= 1 and cycle_index 1 or 2, got {}, {} and {}",
+                self.overcorrection, self.sweeps, self.cycle_index
             ));
         }
         let shape = "multigrid needs the five-point matrix of an nx x ny grid";
@@ -593,6 +624,7 @@ impl PreconditionerSpec for Multigrid {
             coarse,
             cb: vec![0.0; nx * ny],
             cx: vec![0.0; nx * ny],
+            cycle_index: self.cycle_index,
             sweeps: self.sweeps,
         }))
     }
@@ -613,6 +645,10 @@ crate::register_closure!(
         (
             "overcorrection",
             "scaling of the coarse correction, in (0, 2)"
+        ),
+        (
+            "cycle_index",
+            "coarse cycles per level: 1 = V-cycle, 2 = W-cycle"
         )
     ]
 );
