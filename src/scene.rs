@@ -124,6 +124,24 @@ impl Limiter {
         }
     }
 
+    /// The limited slope phi(dr / dl) dl of a cell with left and right differences dl, dr
+    /// (zero at extrema), in division-free forms where the limiter has one.
+    #[inline]
+    pub fn slope(self, dl: f64, dr: f64) -> f64 {
+        if dl * dr <= 0.0 {
+            return 0.0;
+        }
+        let (a, b) = (dl.abs(), dr.abs());
+        let m = match self {
+            Limiter::Minmod => a.min(b),
+            Limiter::VanLeer => return 2.0 * dl * dr / (dl + dr),
+            Limiter::Superbee => (2.0 * b).min(a).max(b.min(2.0 * a)),
+            Limiter::Mc => (2.0 * b).min(0.5 * (a + b)).min(2.0 * a),
+            Limiter::Upwind => 0.0,
+        };
+        m.copysign(dl)
+    }
+
     /// Its name in scene files.
     pub fn name(self) -> &'static str {
         match self {

@@ -210,3 +210,40 @@ fn carter_by_hand() {
     assert!((o[0] - 1e-6).abs() < 1e-20);
     assert_eq!(o[1], 0.0);
 }
+
+/// The division-free slope forms of the limiters equal phi(dr / dl) dl (to round-off) on random
+/// differences of both signs and magnitudes over 12 decades, and vanish at extrema.
+#[test]
+fn limiter_slopes_equal_phi_form() {
+    use proppant::scene::Limiter;
+    let mut seed = 7u64;
+    let mut rnd = || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((seed >> 11) as f64) / ((1u64 << 53) as f64)
+    };
+    for lim in [
+        Limiter::Minmod,
+        Limiter::VanLeer,
+        Limiter::Superbee,
+        Limiter::Mc,
+        Limiter::Upwind,
+    ] {
+        for _ in 0..10_000 {
+            let dl = (rnd() - 0.5) * 10f64.powf(12.0 * rnd() - 6.0);
+            let dr = (rnd() - 0.5) * 10f64.powf(12.0 * rnd() - 6.0);
+            let s = lim.slope(dl, dr);
+            let reference = if dl * dr <= 0.0 {
+                0.0
+            } else {
+                lim.phi(dr / dl) * dl
+            };
+            assert!(
+                (s - reference).abs() <= 4.0 * f64::EPSILON * (dl.abs() + dr.abs()),
+                "{}: slope({dl}, {dr}) = {s}, phi form {reference}",
+                lim.name()
+            );
+        }
+    }
+}

@@ -57,16 +57,6 @@ pub(crate) struct Transport {
     pub limited: usize,
 }
 
-#[inline]
-fn limited_slope(lim: Limiter, cm: f64, c: f64, cp: f64) -> f64 {
-    let dl = c - cm;
-    let dr = cp - c;
-    if dl * dr <= 0.0 || dl == 0.0 {
-        return 0.0;
-    }
-    lim.phi(dr / dl) * dl
-}
-
 impl Transport {
     pub fn new(g: &Grid) -> Self {
         let n = g.cells();
@@ -88,30 +78,44 @@ impl Transport {
 
     /// Limited slopes of C in x and y (first order next to walls and the outlet).
     fn slopes(&mut self, s: &StageInputs<'_>, c: &[f64]) {
+        // One monomorphised loop per limiter: the match is outside the cell loop.
+        match s.limiter {
+            Limiter::Upwind => {
+                self.sx.fill(0.0);
+                self.sy.fill(0.0);
+            }
+            Limiter::Minmod => self.slopes_with(s, c, |a, b| Limiter::Minmod.slope(a, b)),
+            Limiter::VanLeer => self.slopes_with(s, c, |a, b| Limiter::VanLeer.slope(a, b)),
+            Limiter::Superbee => self.slopes_with(s, c, |a, b| Limiter::Superbee.slope(a, b)),
+            Limiter::Mc => self.slopes_with(s, c, |a, b| Limiter::Mc.slope(a, b)),
+        }
+    }
+
+    fn slopes_with(&mut self, s: &StageInputs<'_>, c: &[f64], slope: impl Fn(f64, f64) -> f64) {
         let g = s.grid;
         let (nx, ny) = (g.nx, g.ny);
-        if s.limiter == Limiter::Upwind {
-            self.sx.fill(0.0);
-            self.sy.fill(0.0);
-            return;
-        }
         for j in 0..ny {
             let r = j * nx;
+            let (cr, sx) = (&c[r..r + nx], &mut self.sx[r..r + nx]);
             // Ghost at the inlet: the injected concentration; zero gradient at the outlet.
-            self.sx[r] = limited_slope(s.limiter, s.c_in, c[r], c[r + 1]);
+            sx[0] = if nx > 1 {
+                slope(cr[0] - s.c_in, cr[1] - cr[0])
+            } else {
+                0.0
+            };
             for i in 1..nx - 1 {
-                self.sx[r + i] = limited_slope(s.limiter, c[r + i - 1], c[r + i], c[r + i + 1]);
+                sx[i] = slope(cr[i] - cr[i - 1], cr[i + 1] - cr[i]);
             }
-            self.sx[r + nx - 1] = 0.0;
+            sx[nx - 1] = 0.0;
         }
-        for i in 0..nx {
-            self.sy[i] = 0.0;
-            self.sy[(ny - 1) * nx + i] = 0.0;
-        }
+        self.sy[..nx].fill(0.0);
+        self.sy[(ny - 1) * nx..].fill(0.0);
         for j in 1..ny - 1 {
+            let r = j * nx;
+            let (cd, cm, cu) = (&c[r - nx..r], &c[r..r + nx], &c[r + nx..r + 2 * nx]);
+            let sy = &mut self.sy[r..r + nx];
             for i in 0..nx {
-                let k = j * nx + i;
-                self.sy[k] = limited_slope(s.limiter, c[k - nx], c[k], c[k + nx]);
+                sy[i] = slope(cm[i] - cd[i], cu[i] - cm[i]);
             }
         }
     }

@@ -70,6 +70,11 @@ impl Stop {
     fn met(&self, rn: f64, x: &[f64]) -> bool {
         rn.is_finite() && (rn <= self.rel || rn <= self.floor(x))
     }
+    /// `met` with ||x|| already known.
+    fn met_with_xnorm(&self, rn: f64, xn: f64) -> bool {
+        let f = 8.0 * f64::EPSILON * (self.anorm * xn + self.bn);
+        rn.is_finite() && (rn <= self.rel || (f.is_finite() && rn <= f))
+    }
 }
 
 /// Preconditioned conjugate gradients (SPD matrices, SPD preconditioners).
@@ -162,6 +167,8 @@ struct KrylovSolver {
     max_it: usize,
     pc: Box<dyn Preconditioner>,
     work: Vec<Vec<f64>>,
+    /// Scratch for the true residual.
+    tmp: Vec<f64>,
     setup_s: f64,
     anorm: f64,
 }
@@ -185,6 +192,7 @@ impl KrylovSolver {
             max_it,
             pc,
             work: vec![vec![0.0; n]; nvec],
+            tmp: vec![0.0; n],
             setup_s: 0.0,
             anorm: 0.0,
         }
@@ -219,19 +227,40 @@ impl KrylovSolver {
                 ));
             }
             let alpha = rz / pq;
-            for i in 0..a.n {
+            // One pass: the updates, ||r||^2 and ||x||^2 (for the round-off floor), in lanes of
+            // four (exact chunks vectorise; the tail is summed apart).
+            let (mut r2, mut x2) = ([0.0f64; 4], [0.0f64; 4]);
+            let n4 = a.n - a.n % 4;
+            for (((xc, rc), pk), qc) in x[..n4]
+                .chunks_exact_mut(4)
+                .zip(r[..n4].chunks_exact_mut(4))
+                .zip(p[..n4].chunks_exact(4))
+                .zip(q[..n4].chunks_exact(4))
+            {
+                for l in 0..4 {
+                    xc[l] += alpha * pk[l];
+                    rc[l] -= alpha * qc[l];
+                    r2[l] += rc[l] * rc[l];
+                    x2[l] += xc[l] * xc[l];
+                }
+            }
+            for i in n4..a.n {
                 x[i] += alpha * p[i];
                 r[i] -= alpha * q[i];
+                r2[0] += r[i] * r[i];
+                x2[0] += x[i] * x[i];
             }
-            if stop.met(norm(r), x) {
+            let rn = r2.iter().sum::<f64>().sqrt();
+            let xn = x2.iter().sum::<f64>().sqrt();
+            if stop.met_with_xnorm(rn, xn) {
                 return Ok(it);
             }
             pc.apply(r, z);
             let rz_new = dot(r, z);
             let beta = rz_new / rz;
             rz = rz_new;
-            for i in 0..a.n {
-                p[i] = z[i] + beta * p[i];
+            for (pi, zi) in p.iter_mut().zip(z.iter()) {
+                *pi = zi + beta * *pi;
             }
         }
         Err(format!("CG did not converge in {} iterations", self.max_it))
@@ -410,8 +439,22 @@ impl KrylovSolver {
     }
 }
 
-fn true_residual(a: &CsrMatrix, b: &[f64], x: &[f64]) -> f64 {
-    a.relative_residual(b, x) * norm(b)
+/// ||b - A x||, with the preconditioner's copy of A when it has a cheaper one.
+fn true_residual(
+    pc: &dyn Preconditioner,
+    a: &CsrMatrix,
+    b: &[f64],
+    x: &[f64],
+    tmp: &mut [f64],
+) -> f64 {
+    if pc.apply_operator(x, tmp) {
+        for (t, b) in tmp.iter_mut().zip(b) {
+            *t = b - *t;
+        }
+        norm(tmp)
+    } else {
+        a.relative_residual(b, x) * norm(b).max(f64::MIN_POSITIVE)
+    }
 }
 
 impl LinearSolver for KrylovSolver {
@@ -462,8 +505,12 @@ impl LinearSolver for KrylovSolver {
                 if x.iter().any(|v| !v.is_finite()) {
                     return Err("the iterate became non-finite".to_string());
                 }
-                if bn == 0.0 || true_residual(a, b, x) <= 2.0 * stop.rel.max(stop.floor(x)) {
-                    return Ok(total);
+                if bn == 0.0 {
+                    return Ok((total, 0.0));
+                }
+                let tr = true_residual(self.pc.as_ref(), a, b, x, &mut self.tmp);
+                if tr <= 2.0 * stop.rel.max(stop.floor(x)) {
+                    return Ok((total, tr / bn));
                 }
             }
             Err(format!(
@@ -473,9 +520,8 @@ impl LinearSolver for KrylovSolver {
                 stop.floor(x) / bn
             ))
         });
-        let iterations = res?;
+        let (iterations, relative_residual) = res?;
         self.pc.feedback(iterations);
-        let relative_residual = a.relative_residual(b, x);
         Ok(SolveStats {
             iterations,
             relative_residual,

@@ -185,73 +185,76 @@ impl Stencil<f64> {
     }
 }
 
-/// Positions in a five-point CSR matrix's values of the entries a stencil reads.
+/// A validated five-point CSR pattern: every row holds exactly its existing neighbours, in
+/// column order south (k - nx), west (k - 1), centre, east (k + 1), north (k + nx).
 struct CsrMap {
-    d: Vec<usize>,
-    /// (k, k + 1) and (k + 1, k); usize::MAX in the last column.
-    e: Vec<(usize, usize)>,
-    /// (k, k + nx) and (k + nx, k); usize::MAX in the top row.
-    n: Vec<(usize, usize)>,
+    nx: usize,
+    ny: usize,
 }
 
-const NONE: usize = usize::MAX;
-
 impl CsrMap {
-    /// Maps the pattern of `a`, which must be the five-point pattern of an nx x ny grid.
+    /// Checks that `a` has the five-point pattern of an nx x ny grid.
     fn new(a: &CsrMatrix, nx: usize) -> Result<Self, String> {
         let ny = a.n / nx;
-        let find = |i: usize, j: usize| -> Option<usize> {
-            let (lo, hi) = (a.row_ptr[i], a.row_ptr[i + 1]);
-            a.col_idx[lo..hi].binary_search(&j).ok().map(|p| lo + p)
-        };
-        let mut m = CsrMap {
-            d: a.diag.clone(),
-            e: vec![(NONE, NONE); a.n],
-            n: vec![(NONE, NONE); a.n],
-        };
         for k in 0..a.n {
             let (i, j) = (k % nx, k / nx);
-            let mut expected = 1;
-            if i + 1 < nx {
-                m.e[k] = (find(k, k + 1).ok_or("")?, find(k + 1, k).ok_or("")?);
-                expected += 1;
+            let mut want = Vec::with_capacity(5);
+            if j > 0 {
+                want.push(k - nx);
             }
             if i > 0 {
-                expected += 1;
+                want.push(k - 1);
+            }
+            want.push(k);
+            if i + 1 < nx {
+                want.push(k + 1);
             }
             if j + 1 < ny {
-                m.n[k] = (find(k, k + nx).ok_or("")?, find(k + nx, k).ok_or("")?);
-                expected += 1;
+                want.push(k + nx);
             }
-            if j > 0 {
-                expected += 1;
-            }
-            if a.row_ptr[k + 1] - a.row_ptr[k] != expected {
+            if a.col_idx[a.row_ptr[k]..a.row_ptr[k + 1]] != want[..] {
                 return Err(String::new());
             }
         }
-        Ok(m)
+        Ok(CsrMap { nx, ny })
     }
 
-    /// Reads the values of `a` into `s`; errors if `a` is not symmetric.
+    /// Reads the values of `a` (the validated pattern) into `s`, row by row in storage order;
+    /// errors if `a` is not symmetric.
     fn load(&self, a: &CsrMatrix, s: &mut Stencil) -> Result<(), String> {
-        let v = &a.vals;
-        let sym = |p: (usize, usize), k: usize, other: usize| -> Result<f64, String> {
-            if p.0 == NONE {
-                return Ok(0.0);
-            }
-            let (x, y) = (v[p.0], v[p.1]);
-            if (x - y).abs() > 1e-12 * x.abs().max(y.abs()) {
-                return Err(format!(
-                    "multigrid needs a symmetric matrix: A[{k},{other}] = {x} but A[{other},{k}] = {y}"
-                ));
-            }
-            Ok(x)
+        let (nx, ny, v) = (self.nx, self.ny, &a.vals);
+        let asym = |k: usize, other: usize, x: f64, y: f64| {
+            format!(
+                "multigrid needs a symmetric matrix: A[{k},{other}] = {x} but A[{other},{k}] = {y}"
+            )
         };
-        for k in 0..a.n {
-            s.d[k] = v[self.d[k]];
-            s.e[k] = sym(self.e[k], k, k + 1)?;
-            s.n[k] = sym(self.n[k], k, k + s.nx)?;
+        let close = |x: f64, y: f64| (x - y).abs() <= 1e-12 * x.abs().max(y.abs());
+        for j in 0..ny {
+            for i in 0..nx {
+                let k = j * nx + i;
+                let mut p = a.row_ptr[k];
+                if j > 0 {
+                    if !close(v[p], s.n[k - nx]) {
+                        return Err(asym(k - nx, k, s.n[k - nx], v[p]));
+                    }
+                    p += 1;
+                }
+                if i > 0 {
+                    if !close(v[p], s.e[k - 1]) {
+                        return Err(asym(k - 1, k, s.e[k - 1], v[p]));
+                    }
+                    p += 1;
+                }
+                s.d[k] = v[p];
+                p += 1;
+                s.e[k] = if i + 1 < nx {
+                    p += 1;
+                    v[p - 1]
+                } else {
+                    0.0
+                };
+                s.n[k] = if j + 1 < ny { v[p] } else { 0.0 };
+            }
         }
         Ok(())
     }
@@ -375,28 +378,32 @@ impl Level {
     /// rounded up. A rounded diagonal alone could fall below the couplings in the rows that sum to
     /// zero and make the smoothed operator indefinite.
     fn refresh(&mut self, l: usize) -> Result<(), String> {
-        let (nx, s) = (self.a64.nx, &self.a64);
+        let (nx, ny, s) = (self.a64.nx, self.a64.ny, &self.a64);
         for k in 0..s.len() {
-            let d = s.d[k];
-            if !(d > 0.0) {
-                return Err(format!("multigrid level {l}: diagonal {k} is {d}, not > 0"));
+            self.a.e[k] = s.e[k] as f32;
+            self.a.n[k] = s.n[k] as f32;
+        }
+        for j in 0..ny {
+            for i in 0..nx {
+                let k = j * nx + i;
+                let d = s.d[k];
+                if !(d > 0.0) {
+                    return Err(format!("multigrid level {l}: diagonal {k} is {d}, not > 0"));
+                }
+                let mut off64 = s.e[k].abs() + s.n[k].abs();
+                let mut off32 = f64::from(self.a.e[k].abs()) + f64::from(self.a.n[k].abs());
+                if i > 0 {
+                    off64 += s.e[k - 1].abs();
+                    off32 += f64::from(self.a.e[k - 1].abs());
+                }
+                if j > 0 {
+                    off64 += s.n[k - nx].abs();
+                    off32 += f64::from(self.a.n[k - nx].abs());
+                }
+                let d32 = ((off32 + (d - off64).max(0.0)) as f32).next_up();
+                self.a.d[k] = d32;
+                self.inv_d[k] = 1.0 / d32;
             }
-            let (e, n) = (s.e[k] as f32, s.n[k] as f32);
-            self.a.e[k] = e;
-            self.a.n[k] = n;
-            let mut off64 = s.e[k].abs() + s.n[k].abs();
-            let mut off32 = f64::from(e.abs()) + f64::from(n.abs());
-            if k % nx > 0 {
-                off64 += s.e[k - 1].abs();
-                off32 += f64::from(self.a.e[k - 1].abs());
-            }
-            if k >= nx {
-                off64 += s.n[k - nx].abs();
-                off32 += f64::from(self.a.n[k - nx].abs());
-            }
-            let d32 = ((off32 + (d - off64).max(0.0)) as f32).next_up();
-            self.a.d[k] = d32;
-            self.inv_d[k] = 1.0 / d32;
         }
         Ok(())
     }
