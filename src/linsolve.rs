@@ -188,6 +188,28 @@ pub(crate) fn timed<T>(f: impl FnOnce() -> T) -> (T, f64) {
     (v, t.elapsed().as_secs_f64())
 }
 
+/// (z . r, z . q) in one pass, four lanes each.
+pub(crate) fn dot2(r: &[f64], z: &[f64], q: &[f64]) -> (f64, f64) {
+    let n = r.len().min(z.len()).min(q.len());
+    let n4 = n - n % 4;
+    let (mut a, mut b) = ([0.0f64; 4], [0.0f64; 4]);
+    for ((rc, zc), qc) in r[..n4]
+        .chunks_exact(4)
+        .zip(z[..n4].chunks_exact(4))
+        .zip(q[..n4].chunks_exact(4))
+    {
+        for l in 0..4 {
+            a[l] += zc[l] * rc[l];
+            b[l] += zc[l] * qc[l];
+        }
+    }
+    for i in n4..n {
+        a[0] += z[i] * r[i];
+        b[0] += z[i] * q[i];
+    }
+    (a.iter().sum(), b.iter().sum())
+}
+
 /// Dot product with eight independent partial sums: a single running sum is one dependent add
 /// per element (latency-bound, never vectorised); eight lanes vectorise.
 pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {

@@ -142,8 +142,9 @@ fn non_convergence_is_an_error() {
     );
 }
 
-/// Multigrid settings beyond the registry default (W-cycle, one sweep, odd grid sizes whose last
-/// aggregates are 1 cell wide) still make CG agree with Cholesky, with the bound of
+/// Multigrid settings beyond the registry default (W-cycle, one sweep, a 4-unknown coarsest
+/// level, the f64 cycle; odd grid sizes whose last aggregates are 1 cell wide) still make CG agree
+/// with Cholesky, with the bound of
 /// `every_solver_agrees_with_cholesky`.
 #[test]
 fn multigrid_variants_agree_with_cholesky() {
@@ -156,12 +157,21 @@ fn multigrid_variants_agree_with_cholesky() {
                 &reference,
             );
             let bound = 1e-8f64.max(100.0 * attainable);
-            for pc in ["cycle_index = 2", "sweeps = 1", "coarsest = 4"] {
+            for pc in [
+                "cycle_index = 2",
+                "sweeps = 1",
+                "coarsest = 4",
+                "precision = \"f64\"",
+            ] {
                 let spec: Box<dyn LinearSolverSpec> = toml::from_str(&format!(
                     "type = \"cg\"\nrtol = 1e-12\n[preconditioner]\ntype = \"multigrid\"\n{pc}"
                 ))
                 .unwrap();
-                let x = direct(spec.as_ref(), &a, &b);
+                let mut sv = spec.build(&a).unwrap();
+                sv.setup(&a).unwrap();
+                let mut x = vec![0.0; a.n];
+                let st = sv.solve(&a, &b, &mut x);
+                assert!(st.is_ok(), "{pc} on {kind} {nx}x{ny}: {st:?}");
                 let err = rel_diff(&x, &reference);
                 assert!(err < bound, "{pc} on {kind} {nx}x{ny}: {err:e} > {bound:e}");
             }

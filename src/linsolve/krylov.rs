@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 
 use super::{
     Converged, CsrMatrix, Ic0, LinearSolver, LinearSolverSpec, Preconditioner, PreconditionerSpec,
-    SolveStats, dot, timed,
+    SolveStats, dot, dot2, timed,
 };
 use crate::ParamError;
 use crate::registry::Kind;
@@ -256,8 +256,11 @@ impl KrylovSolver {
                 return Ok(it);
             }
             pc.apply(r, z);
-            let rz_new = dot(r, z);
-            let beta = rz_new / rz;
+            // Flexible (Polak-Ribiere) beta = (z', r' - r) / (z, r) = -alpha (z', q) / (z, r): equal
+            // to Fletcher-Reeves' (z', r') / (z, r) for an exactly linear preconditioner, and
+            // robust when it is not (the f32 multigrid cycle), where the latter stagnates.
+            let (rz_new, zq) = dot2(r, z, q);
+            let beta = -alpha * zq / rz;
             rz = rz_new;
             for (pi, zi) in p.iter_mut().zip(z.iter()) {
                 *pi = zi + beta * *pi;

@@ -35,6 +35,21 @@ pub struct Multigrid {
     /// Coarse cycles per level: 1 = V-cycle, 2 = W-cycle.
     #[serde(default = "default_cycle_index")]
     pub cycle_index: usize,
+    /// Arithmetic of the cycle: `f32` (half the memory traffic; for CG and GMRES) or `f64` (an
+    /// exactly linear preconditioner, which BiCGStab's short recurrences need on packed states).
+    #[serde(default)]
+    pub precision: Precision,
+}
+
+/// Floating-point type of the multigrid cycle.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Precision {
+    /// Single precision.
+    #[default]
+    F32,
+    /// Double precision.
+    F64,
 }
 
 fn default_cycle_index() -> usize {
@@ -59,6 +74,7 @@ impl Default for Multigrid {
             sweeps: default_sweeps(),
             overcorrection: default_over(),
             cycle_index: default_cycle_index(),
+            precision: Precision::F32,
         }
     }
 }
@@ -75,18 +91,48 @@ struct Stencil<T = f64> {
     n: Vec<T>,
 }
 
-/// f64 for the operator and the Galerkin sums, f32 for what the cycle streams through.
+/// f64 for the operator and the Galerkin sums; f32 (default) or f64 for what the cycle streams
+/// through.
 trait Real:
     Copy
     + Default
+    + PartialEq
     + std::ops::Add<Output = Self>
     + std::ops::Sub<Output = Self>
     + std::ops::Mul<Output = Self>
     + std::ops::SubAssign
+    + std::ops::AddAssign
+    + Send
+    + 'static
 {
+    fn of(v: f64) -> Self;
+    fn to(self) -> f64;
+    /// The smallest value of this type >= v.
+    fn at_least(v: f64) -> Self;
 }
-impl Real for f64 {}
-impl Real for f32 {}
+impl Real for f64 {
+    fn of(v: f64) -> Self {
+        v
+    }
+    fn to(self) -> f64 {
+        self
+    }
+    fn at_least(v: f64) -> Self {
+        v
+    }
+}
+impl Real for f32 {
+    fn of(v: f64) -> Self {
+        v as f32
+    }
+    fn to(self) -> f64 {
+        f64::from(self)
+    }
+    fn at_least(v: f64) -> Self {
+        let r = v as f32;
+        if f64::from(r) >= v { r } else { r.next_up() }
+    }
+}
 
 impl<T: Real> Stencil<T> {
     fn zeros(nx: usize, ny: usize) -> Self {
@@ -340,48 +386,49 @@ impl Banded {
     }
 }
 
-struct Level {
+struct Level<T: Real> {
     /// The operator in f64: the Galerkin sums are formed from it (its rows sum to zero inside
     /// the channel, so they cancel), and on the finest level it is the matrix itself.
     a64: Stencil,
-    /// Its f32 copy, which the cycle streams through (half the bytes of the f64 one).
-    a: Stencil<f32>,
-    inv_d: Vec<f32>,
-    x: Vec<f32>,
-    b: Vec<f32>,
-    r: Vec<f32>,
+    /// Its copy in the cycle's precision (f32: half the bytes of the f64 one).
+    a: Stencil<T>,
+    inv_d: Vec<T>,
+    x: Vec<T>,
+    b: Vec<T>,
+    r: Vec<T>,
     /// The W-cycle's running coarse solution.
-    acc: Vec<f32>,
+    acc: Vec<T>,
     /// One grid row of partial sums, and one of zeros (the neighbours beyond a wall).
-    t: Vec<f32>,
-    zeros: Vec<f32>,
+    t: Vec<T>,
+    zeros: Vec<T>,
 }
 
-impl Level {
+impl<T: Real> Level<T> {
     fn new(nx: usize, ny: usize) -> Self {
         let len = nx * ny;
+        let z = T::default();
         Self {
             a64: Stencil::zeros(nx, ny),
             a: Stencil::zeros(nx, ny),
-            inv_d: vec![0.0; len],
-            x: vec![0.0; len],
-            b: vec![0.0; len],
-            r: vec![0.0; len],
-            acc: vec![0.0; len],
-            t: vec![0.0; nx],
-            zeros: vec![0.0; nx],
+            inv_d: vec![z; len],
+            x: vec![z; len],
+            b: vec![z; len],
+            r: vec![z; len],
+            acc: vec![z; len],
+            t: vec![z; nx],
+            zeros: vec![z; nx],
         }
     }
 
-    /// Rounds the operator to f32 so that it stays (weakly) diagonally dominant: the diagonal is
-    /// the sum of the rounded couplings' magnitudes plus the f64 excess d - sum |couplings|,
-    /// rounded up. A rounded diagonal alone could fall below the couplings in the rows that sum to
-    /// zero and make the smoothed operator indefinite.
+    /// Rounds the operator to the cycle's precision so that it stays (weakly) diagonally
+    /// dominant: the diagonal is the sum of the rounded couplings' magnitudes plus the f64
+    /// excess d - sum |couplings|, rounded up. A rounded diagonal alone could fall below the
+    /// couplings in the rows that sum to zero and make the smoothed operator indefinite.
     fn refresh(&mut self, l: usize) -> Result<(), String> {
         let (nx, ny, s) = (self.a64.nx, self.a64.ny, &self.a64);
         for k in 0..s.len() {
-            self.a.e[k] = s.e[k] as f32;
-            self.a.n[k] = s.n[k] as f32;
+            self.a.e[k] = T::of(s.e[k]);
+            self.a.n[k] = T::of(s.n[k]);
         }
         for j in 0..ny {
             for i in 0..nx {
@@ -391,18 +438,18 @@ impl Level {
                     return Err(format!("multigrid level {l}: diagonal {k} is {d}, not > 0"));
                 }
                 let mut off64 = s.e[k].abs() + s.n[k].abs();
-                let mut off32 = f64::from(self.a.e[k].abs()) + f64::from(self.a.n[k].abs());
+                let mut offt = self.a.e[k].to().abs() + self.a.n[k].to().abs();
                 if i > 0 {
                     off64 += s.e[k - 1].abs();
-                    off32 += f64::from(self.a.e[k - 1].abs());
+                    offt += self.a.e[k - 1].to().abs();
                 }
                 if j > 0 {
                     off64 += s.n[k - nx].abs();
-                    off32 += f64::from(self.a.n[k - nx].abs());
+                    offt += self.a.n[k - nx].to().abs();
                 }
-                let d32 = ((off32 + (d - off64).max(0.0)) as f32).next_up();
-                self.a.d[k] = d32;
-                self.inv_d[k] = 1.0 / d32;
+                let dt = T::at_least(offt + (d - off64).max(0.0));
+                self.a.d[k] = dt;
+                self.inv_d[k] = T::of(1.0 / dt.to());
             }
         }
         Ok(())
@@ -469,10 +516,10 @@ impl Level {
     }
 }
 
-struct MgPc {
+struct MgPc<T: Real> {
     overcorrection: f64,
     map: CsrMap,
-    levels: Vec<Level>,
+    levels: Vec<Level<T>>,
     coarse: Banded,
     /// f64 right-hand side and solution of the coarsest solve.
     cb: Vec<f64>,
@@ -497,22 +544,22 @@ fn infer_nx(a: &CsrMatrix) -> Option<usize> {
     (nx > 0 && a.n % nx == 0).then_some(nx)
 }
 
-impl MgPc {
+impl<T: Real> MgPc<T> {
     fn cycle(&mut self, l: usize) {
         if l == self.levels.len() - 1 {
             let lv = &mut self.levels[l];
             for (c, b) in self.cb.iter_mut().zip(&lv.b) {
-                *c = f64::from(*b);
+                *c = b.to();
             }
             self.coarse.solve(&self.cb, &mut self.cx);
             for (x, c) in lv.x.iter_mut().zip(&self.cx) {
-                *x = *c as f32;
+                *x = T::of(*c);
             }
             return;
         }
         {
             let lv = &mut self.levels[l];
-            lv.x.fill(0.0);
+            lv.x.fill(T::default());
             // Red then black before, black then red after: the two smoothers are adjoint, so
             // the cycle is symmetric.
             for s in 0..self.sweeps {
@@ -536,13 +583,13 @@ impl MgPc {
                 let c = &mut self.levels[l + 1];
                 std::mem::swap(&mut c.b, &mut c.r);
                 for (x, a) in c.x.iter_mut().zip(&c.acc) {
-                    *x += a;
+                    *x += *a;
                 }
             }
         }
         let (fine, coarse) = self.levels.split_at_mut(l + 1);
         let (f, c) = (&mut fine[l], &coarse[0]);
-        let w = self.overcorrection as f32;
+        let w = T::of(self.overcorrection);
         let (nx, cx) = (f.a.nx, c.a.nx);
         for j in 0..f.a.ny {
             let xc = &c.x[(j / 2) * cx..(j / 2) * cx + cx];
@@ -558,18 +605,18 @@ impl MgPc {
 }
 
 /// b_c = P^T r: the sum over each 2 x 2 aggregate.
-fn restrict(nx: usize, ny: usize, cx: usize, r: &[f32], bc: &mut [f32]) {
-    bc.fill(0.0);
+fn restrict<T: Real>(nx: usize, ny: usize, cx: usize, r: &[T], bc: &mut [T]) {
+    bc.fill(T::default());
     for j in 0..ny {
         let row = &r[j * nx..(j + 1) * nx];
         let out = &mut bc[(j / 2) * cx..(j / 2) * cx + cx];
         for (i, v) in row.iter().enumerate() {
-            out[i / 2] += v;
+            out[i / 2] += *v;
         }
     }
 }
 
-impl Preconditioner for MgPc {
+impl<T: Real> Preconditioner for MgPc<T> {
     fn setup(&mut self, a: &CsrMatrix) -> Result<(), String> {
         self.map.load(a, &mut self.levels[0].a64)?;
         for l in 0..self.levels.len() - 1 {
@@ -583,14 +630,14 @@ impl Preconditioner for MgPc {
         self.coarse.factor(&last.a64)
     }
     fn apply(&mut self, r: &[f64], z: &mut [f64]) {
-        // The cycle runs in f32: a preconditioner only needs a few digits, and the Krylov
-        // method, in f64, still converges to its tolerance.
+        // In f32 the cycle moves half the bytes: a preconditioner needs only a few digits, and
+        // CG, in f64, still converges to its tolerance.
         for (b, r) in self.levels[0].b.iter_mut().zip(r) {
-            *b = *r as f32;
+            *b = T::of(*r);
         }
         self.cycle(0);
         for (z, x) in z.iter_mut().zip(&self.levels[0].x) {
-            *z = f64::from(*x);
+            *z = x.to();
         }
     }
     fn apply_operator(&self, x: &[f64], y: &mut [f64]) -> bool {
@@ -617,14 +664,23 @@ impl PreconditionerSpec for Multigrid {
         let shape = "multigrid needs the five-point matrix of an nx x ny grid";
         let nx = infer_nx(a).ok_or(shape)?;
         let map = CsrMap::new(a, nx).map_err(|_| shape.to_string())?;
-        let (mut nx, mut ny) = (nx, a.n / nx);
-        let mut levels = vec![Level::new(nx, ny)];
+        Ok(match self.precision {
+            Precision::F32 => self.hierarchy::<f32>(map, nx, a.n / nx),
+            Precision::F64 => self.hierarchy::<f64>(map, nx, a.n / nx),
+        })
+    }
+}
+
+impl Multigrid {
+    fn hierarchy<T: Real>(&self, map: CsrMap, nx: usize, ny: usize) -> Box<dyn Preconditioner> {
+        let (mut nx, mut ny) = (nx, ny);
+        let mut levels = vec![Level::<T>::new(nx, ny)];
         while nx * ny > self.coarsest.max(4) && (nx > 1 || ny > 1) && levels.len() < 30 {
             (nx, ny) = (nx.div_ceil(2), ny.div_ceil(2));
             levels.push(Level::new(nx, ny));
         }
         let coarse = Banded::new(nx * ny, nx);
-        Ok(Box::new(MgPc {
+        Box::new(MgPc {
             overcorrection: self.overcorrection,
             map,
             levels,
@@ -633,7 +689,7 @@ impl PreconditionerSpec for Multigrid {
             cx: vec![0.0; nx * ny],
             cycle_index: self.cycle_index,
             sweeps: self.sweeps,
-        }))
+        })
     }
 }
 
@@ -656,6 +712,10 @@ crate::register_closure!(
         (
             "cycle_index",
             "coarse cycles per level: 1 = V-cycle, 2 = W-cycle"
+        ),
+        (
+            "precision",
+            "\"f32\" (half the traffic) or \"f64\" (exactly linear, for BiCGStab)"
         )
     ]
 );
