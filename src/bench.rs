@@ -25,7 +25,8 @@ pub struct Row {
 
 /// The variants of the closure-cost comparison: the linear neutral scene (kinematic bridging,
 /// settling off), bridging off, bridging on but never arresting (kinematic with factor 1e-3: the
-/// criterion is evaluated on every face), and Stokes settling of neutrally buoyant particles
+/// criterion is evaluated on every face, once per run since it depends on the width only), and
+/// Stokes settling of neutrally buoyant particles
 /// (v_St = 0, so the integrator drops the term).
 const OVERHEAD: [(&str, &[&str]); 4] = [
     ("scene as is", &[]),

@@ -139,7 +139,6 @@ pub struct Simulation<'s> {
     /// initial guess of the next solve is their linear extrapolation in time.
     p_prev: Vec<f64>,
     solve_times: [f64; 2],
-    solves: usize,
     /// Cell aperture (nondimensional).
     pub w: Vec<f64>,
     /// x- and y-face apertures.
@@ -358,7 +357,6 @@ impl<'s> Simulation<'s> {
             p_dev: vec![0.0; n],
             p_prev: vec![0.0; n],
             solve_times: [0.0; 2],
-            solves: 0,
             p_h: vec![0.0; if gravity_on { n } else { 0 }],
             qx: vec![0.0; grid.xfaces()],
             qy: vec![0.0; grid.yfaces()],
@@ -638,9 +636,10 @@ impl<'s> Simulation<'s> {
             })?;
         // The pressure moves smoothly in time while a front sweeps through cells, so the linear
         // extrapolation of the last two solutions starts an iterative solver several times closer
-        // than the last one alone (a direct solver ignores the guess).
+        // than the last one alone (a direct solver ignores the guess). Runs start at t = 0, so
+        // t2 > t1 only once two solves lie behind.
         let [t1, t2] = self.solve_times;
-        if self.solves >= 2 && t2 > t1 {
+        if t2 > t1 {
             let ratio = (self.time - t2) / (t2 - t1);
             for (p, q) in self.p_dev.iter_mut().zip(&mut self.p_prev) {
                 let cur = *p;
@@ -651,7 +650,6 @@ impl<'s> Simulation<'s> {
             self.p_prev.copy_from_slice(&self.p_dev);
         }
         self.solve_times = [t2, self.time];
-        self.solves += 1;
         let stats = self
             .solver
             .solve(&self.matrix, &self.rhs, &mut self.p_dev)

@@ -61,12 +61,28 @@ fn rel_diff(x: &[f64], r: &[f64]) -> f64 {
     d / r.iter().map(|v| v * v).sum::<f64>().sqrt()
 }
 
-fn direct(spec: &dyn LinearSolverSpec, a: &CsrMatrix, b: &[f64]) -> Vec<f64> {
-    let mut s = spec.build(a).unwrap();
-    s.setup(a).unwrap();
+/// Builds, sets up and solves from x = 0.
+fn solve(spec: &dyn LinearSolverSpec, a: &CsrMatrix, b: &[f64]) -> Result<Vec<f64>, String> {
+    let mut s = spec.build(a)?;
+    s.setup(a)?;
     let mut x = vec![0.0; a.n];
-    s.solve(a, b, &mut x).unwrap();
-    x
+    s.solve(a, b, &mut x)?;
+    Ok(x)
+}
+
+fn direct(spec: &dyn LinearSolverSpec, a: &CsrMatrix, b: &[f64]) -> Vec<f64> {
+    solve(spec, a, b).unwrap()
+}
+
+/// The Cholesky solution and the error bound against it: max(1e-8, 100 x the LU-Cholesky
+/// discrepancy), and the discrepancy itself.
+fn reference(a: &CsrMatrix, b: &[f64]) -> (Vec<f64>, f64, f64) {
+    let reference = direct(&proppant::linsolve::Cholesky::default(), a, b);
+    let attainable = rel_diff(
+        &direct(&proppant::linsolve::Lu::default(), a, b),
+        &reference,
+    );
+    (reference, 1e-8f64.max(100.0 * attainable), attainable)
 }
 
 /// The reference is Cholesky. Its own precision is measured by a second backward-stable direct
@@ -87,12 +103,7 @@ fn every_solver_agrees_with_cholesky() {
     for (nx, ny) in [(30, 10), (90, 30)] {
         for kind in ["clean", "packed", "manufactured"] {
             let (a, b) = system(nx, ny, kind);
-            let reference = direct(&proppant::linsolve::Cholesky::default(), &a, &b);
-            let attainable = rel_diff(
-                &direct(&proppant::linsolve::Lu::default(), &a, &b),
-                &reference,
-            );
-            let bound = 1e-8f64.max(100.0 * attainable);
+            let (reference, bound, attainable) = reference(&a, &b);
             if kind != "packed" {
                 assert!(
                     bound == 1e-8,
@@ -144,19 +155,13 @@ fn non_convergence_is_an_error() {
 
 /// Multigrid settings beyond the registry default (W-cycle, one sweep, a 4-unknown coarsest
 /// level, the f64 cycle; odd grid sizes whose last aggregates are 1 cell wide) still make CG agree
-/// with Cholesky, with the bound of
-/// `every_solver_agrees_with_cholesky`.
+/// with Cholesky, with the bound of `every_solver_agrees_with_cholesky`.
 #[test]
 fn multigrid_variants_agree_with_cholesky() {
     for (nx, ny) in [(31, 11), (93, 27)] {
         for kind in ["clean", "packed", "manufactured"] {
             let (a, b) = system(nx, ny, kind);
-            let reference = direct(&proppant::linsolve::Cholesky::default(), &a, &b);
-            let attainable = rel_diff(
-                &direct(&proppant::linsolve::Lu::default(), &a, &b),
-                &reference,
-            );
-            let bound = 1e-8f64.max(100.0 * attainable);
+            let (reference, bound, _) = reference(&a, &b);
             for pc in [
                 "cycle_index = 2",
                 "sweeps = 1",
@@ -167,11 +172,8 @@ fn multigrid_variants_agree_with_cholesky() {
                     "type = \"cg\"\nrtol = 1e-12\n[preconditioner]\ntype = \"multigrid\"\n{pc}"
                 ))
                 .unwrap();
-                let mut sv = spec.build(&a).unwrap();
-                sv.setup(&a).unwrap();
-                let mut x = vec![0.0; a.n];
-                let st = sv.solve(&a, &b, &mut x);
-                assert!(st.is_ok(), "{pc} on {kind} {nx}x{ny}: {st:?}");
+                let x = solve(spec.as_ref(), &a, &b)
+                    .unwrap_or_else(|e| panic!("{pc} on {kind} {nx}x{ny}: {e}"));
                 let err = rel_diff(&x, &reference);
                 assert!(err < bound, "{pc} on {kind} {nx}x{ny}: {err:e} > {bound:e}");
             }

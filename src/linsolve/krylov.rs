@@ -61,19 +61,21 @@ struct Stop {
 }
 
 impl Stop {
-    /// Round-off floor of a backward-stable solve.
-    fn floor(&self, x: &[f64]) -> f64 {
-        let f = 8.0 * f64::EPSILON * (self.anorm * norm(x) + self.bn);
+    /// Round-off floor of a backward-stable solve, given ||x||.
+    fn floor_of(&self, xn: f64) -> f64 {
+        let f = 8.0 * f64::EPSILON * (self.anorm * xn + self.bn);
         // An overflowing iterate is divergence, never convergence.
         if f.is_finite() { f } else { 0.0 }
+    }
+    fn floor(&self, x: &[f64]) -> f64 {
+        self.floor_of(norm(x))
     }
     fn met(&self, rn: f64, x: &[f64]) -> bool {
         rn.is_finite() && (rn <= self.rel || rn <= self.floor(x))
     }
     /// `met` with ||x|| already known.
     fn met_with_xnorm(&self, rn: f64, xn: f64) -> bool {
-        let f = 8.0 * f64::EPSILON * (self.anorm * xn + self.bn);
-        rn.is_finite() && (rn <= self.rel || (f.is_finite() && rn <= f))
+        rn.is_finite() && (rn <= self.rel || rn <= self.floor_of(xn))
     }
 }
 
@@ -203,12 +205,7 @@ impl KrylovSolver {
             unreachable!()
         };
         let pc = &mut self.pc;
-        let spmv = |pc: &dyn Preconditioner, x: &[f64], y: &mut [f64]| {
-            if !pc.apply_operator(x, y) {
-                a.spmv(x, y);
-            }
-        };
-        spmv(pc.as_ref(), x, q);
+        product(pc.as_ref(), a, x, q);
         for i in 0..a.n {
             r[i] = b[i] - q[i];
         }
@@ -219,7 +216,7 @@ impl KrylovSolver {
         p.copy_from_slice(z);
         let mut rz = dot(r, z);
         for it in 1..=self.max_it {
-            spmv(pc.as_ref(), p, q);
+            product(pc.as_ref(), a, p, q);
             let pq = dot(p, q);
             if !(pq > 0.0) {
                 return Err(format!(
@@ -442,7 +439,14 @@ impl KrylovSolver {
     }
 }
 
-/// ||b - A x||, with the preconditioner's copy of A when it has a cheaper one.
+/// y = A x, with the preconditioner's copy of A when it has a cheaper one.
+fn product(pc: &dyn Preconditioner, a: &CsrMatrix, x: &[f64], y: &mut [f64]) {
+    if !pc.apply_operator(x, y) {
+        a.spmv(x, y);
+    }
+}
+
+/// ||b - A x||.
 fn true_residual(
     pc: &dyn Preconditioner,
     a: &CsrMatrix,
@@ -450,14 +454,11 @@ fn true_residual(
     x: &[f64],
     tmp: &mut [f64],
 ) -> f64 {
-    if pc.apply_operator(x, tmp) {
-        for (t, b) in tmp.iter_mut().zip(b) {
-            *t = b - *t;
-        }
-        norm(tmp)
-    } else {
-        a.relative_residual(b, x) * norm(b).max(f64::MIN_POSITIVE)
+    product(pc, a, x, tmp);
+    for (t, b) in tmp.iter_mut().zip(b) {
+        *t = b - *t;
     }
+    norm(tmp)
 }
 
 impl LinearSolver for KrylovSolver {

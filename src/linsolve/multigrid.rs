@@ -74,7 +74,7 @@ impl Default for Multigrid {
             sweeps: default_sweeps(),
             overcorrection: default_over(),
             cycle_index: default_cycle_index(),
-            precision: Precision::F32,
+            precision: Precision::default(),
         }
     }
 }
@@ -724,8 +724,8 @@ crate::register_closure!(
 mod tests {
     use super::*;
 
-    /// A random-coefficient five-point SPD stencil, its CSR form, and a check that coarsening the
-    /// stencil equals P^T A P computed entry by entry.
+    /// On a random-coefficient five-point SPD stencil: coarsening equals P^T A P computed entry by
+    /// entry, and the banded Cholesky factor solves the stencil to round-off.
     #[test]
     fn galerkin_and_coarse_solve() {
         let (nx, ny) = (7, 5);
