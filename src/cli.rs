@@ -157,6 +157,8 @@ enum VaryArg {
     Tolerance,
     Limiter,
     Solver,
+    /// The adaptive pressure update's `numerics.pressure_tol`.
+    Pressure,
 }
 
 #[derive(Debug, Clone, Copy, clap::ValueEnum)]
@@ -314,6 +316,7 @@ where
                 VaryArg::Tolerance => Vary::Tolerance,
                 VaryArg::Limiter => Vary::Limiter,
                 VaryArg::Solver => Vary::Solver,
+                VaryArg::Pressure => Vary::Pressure,
             };
             if !(2..=8).contains(&levels) {
                 bail!("--levels: expected 2 to 8, got {levels}");

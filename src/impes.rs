@@ -96,10 +96,32 @@ pub struct StepInfo {
     pub time: f64,
     /// The step.
     pub dt: f64,
-    /// Centre-line pressure drop (nondimensional) of this step's pressure.
+    /// Centre-line pressure drop (nondimensional) of this step's pressure (of the last solve
+    /// when the adaptive update reused it).
     pub pressure_drop: f64,
-    /// The linear solve.
-    pub solve: SolveStats,
+    /// The linear solve (`None`: the adaptive pressure update reused the last solution).
+    pub solve: Option<SolveStats>,
+}
+
+/// Adaptive pressure update (`numerics.pressure_tol` > 0), after Chen, Huan & Li, "An improved
+/// IMPES method for two-phase flow in porous media", Transp. Porous Media 54 (2004) 361-376, with
+/// a second-order predictor: between solves, transport uses the face fluxes extrapolated linearly
+/// in time from the last two solves. Both are divergence-free with the same inlet fluxes, so the
+/// extrapolation is too, and transport stays conservative and bounded (its step bound and upwind
+/// direction are taken from the fluxes it uses). Each solve measures how far the predictor was
+/// off and sets the next solve time from that.
+#[derive(Debug, Clone, Default)]
+struct PressureLag {
+    /// Fluxes (x faces then y faces) of the solve before the last, and of the last.
+    q_old: Vec<f64>,
+    q_new: Vec<f64>,
+    /// Their times.
+    t_old: f64,
+    t_new: f64,
+    /// Solves so far that the lag has seen.
+    solves: usize,
+    /// Solve again at the first step starting at or after this time.
+    next: f64,
 }
 
 /// Observers are told about every step; all methods have no-op defaults.
@@ -165,6 +187,15 @@ pub struct Simulation<'s> {
     pub solver_iterations: usize,
     /// Largest relative residual of any solve.
     pub max_residual: f64,
+    /// Pressure solves so far.
+    pub pressure_solves: usize,
+    /// Steps that reused the last pressure solution (`numerics.pressure_tol`).
+    pub reused_pressure: usize,
+    /// Largest relative flux change between consecutive pressure solves (measured only with
+    /// the adaptive update): max_f |q_f(t_n) - q_f(t_n-1)| / max_f |q_f(t_n)|.
+    pub max_flux_change: f64,
+    /// Adaptive pressure update state (`numerics.pressure_tol` > 0).
+    lag: Option<PressureLag>,
     /// Flux scalings by the packing limiter over the run.
     pub limited_fluxes: usize,
     cap: Vec<f64>,
@@ -368,6 +399,10 @@ impl<'s> Simulation<'s> {
             times: PhaseTimes::default(),
             solver_iterations: 0,
             max_residual: 0.0,
+            pressure_solves: 0,
+            reused_pressure: 0,
+            max_flux_change: 0.0,
+            lag: (sc.numerics.pressure_tol > 0.0).then(PressureLag::default),
             limited_fluxes: 0,
             cap,
             mob: vec![0.0; n],
@@ -568,6 +603,12 @@ impl<'s> Simulation<'s> {
 
     /// Assembles and solves the pressure equation for the current C, then computes face fluxes.
     pub fn solve_pressure(&mut self) -> Result<SolveStats> {
+        self.assemble_pressure()?;
+        self.solve_assembled()
+    }
+
+    /// Closures and assembly of the pressure equation for the current C.
+    fn assemble_pressure(&mut self) -> Result<()> {
         let t0 = Instant::now();
         let sc = self.scene;
         let pctx = PackingContext {
@@ -627,6 +668,12 @@ impl<'s> Simulation<'s> {
             &mut self.p_h,
         );
         self.times.assembly += t0.elapsed().as_secs_f64();
+        Ok(())
+    }
+
+    /// Solves the assembled pressure equation and computes the face fluxes.
+    fn solve_assembled(&mut self) -> Result<SolveStats> {
+        let sc = self.scene;
         let label = || sc.linear_solver.label();
         self.solver
             .setup(&self.matrix)
@@ -667,6 +714,7 @@ impl<'s> Simulation<'s> {
         self.times.solver_setup += stats.setup_s;
         self.times.solve += stats.solve_s;
         self.solver_iterations += stats.iterations;
+        self.pressure_solves += 1;
         self.max_residual = self.max_residual.max(stats.relative_residual);
         let t1 = Instant::now();
         let inp = PressureInputs {
@@ -778,10 +826,69 @@ impl<'s> Simulation<'s> {
         }
     }
 
+    /// After a solve (see [`PressureLag`]): the predictor's error at this solve,
+    /// e = max_f |q_f - q_f,predicted| / max_f |q_f|, is second order in the interval, so the
+    /// next interval is the last one times sqrt(tol / e), at most doubling.
+    fn schedule_pressure(&mut self) {
+        let tol = self.scene.numerics.pressure_tol;
+        let Some(lag) = &mut self.lag else { return };
+        let nxf = self.qx.len();
+        let t = self.time;
+        if lag.solves >= 2 {
+            let r = (t - lag.t_new) / (lag.t_new - lag.t_old);
+            let (mut dq, mut qmax) = (0.0f64, 0.0f64);
+            let q = self.qx.iter().chain(&self.qy);
+            for ((a, o), n) in q.zip(&lag.q_old).zip(&lag.q_new) {
+                dq = dq.max((a - (n + r * (n - o))).abs());
+                qmax = qmax.max(a.abs());
+            }
+            let e = if qmax > 0.0 { dq / qmax } else { 0.0 };
+            self.max_flux_change = self.max_flux_change.max(e);
+            let span = t - lag.t_new;
+            let grow = if e > 0.0 {
+                (tol / e).sqrt().min(2.0)
+            } else {
+                2.0
+            };
+            lag.next = t + span * grow;
+        } else {
+            // Two solves on consecutive steps before the predictor has data.
+            lag.next = t;
+        }
+        std::mem::swap(&mut lag.q_old, &mut lag.q_new);
+        lag.q_new.clear();
+        lag.q_new.extend_from_slice(&self.qx);
+        lag.q_new.extend_from_slice(&self.qy);
+        debug_assert_eq!(lag.q_new.len(), nxf + self.qy.len());
+        (lag.t_old, lag.t_new) = (lag.t_new, t);
+        lag.solves += 1;
+    }
+
+    /// Between solves: the fluxes extrapolated from the last two solves (see [`PressureLag`]).
+    fn predict_fluxes(&mut self) {
+        let Some(lag) = &self.lag else { return };
+        let r = (self.time - lag.t_new) / (lag.t_new - lag.t_old);
+        let nxf = self.qx.len();
+        let q = self.qx.iter_mut().chain(self.qy.iter_mut());
+        for ((q, o), n) in q.zip(&lag.q_old).zip(&lag.q_new) {
+            *q = n + r * (n - o);
+        }
+        debug_assert_eq!(lag.q_new.len(), nxf + self.qy.len());
+    }
+
     /// One IMPES step, at most `dt_max` long.
     pub fn step(&mut self, dt_max: f64) -> Result<StepInfo> {
         self.update_width();
-        let stats = self.solve_pressure()?;
+        let due = self.lag.as_ref().is_none_or(|l| self.time >= l.next);
+        let stats = if due {
+            let st = self.solve_pressure()?;
+            self.schedule_pressure();
+            Some(st)
+        } else {
+            self.predict_fluxes();
+            self.reused_pressure += 1;
+            None
+        };
         let dp = self.pressure_drop();
         let t0 = Instant::now();
         if self.bridging_dep == Dependence::Flow {

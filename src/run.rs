@@ -40,7 +40,7 @@ impl Observer for Recorder {
         let m = &sim.mass;
         let _ = writeln!(
             self.csv,
-            "{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.3e},{},{:.3e}",
+            "{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{},{},{:.3e}",
             s.time * sim.scales.time,
             s.dt * sim.scales.time,
             s.pressure_drop,
@@ -48,9 +48,11 @@ impl Observer for Recorder {
             m.stored,
             m.outflow,
             m.relative_error(),
-            s.solve.relative_residual,
-            s.solve.iterations,
-            s.solve.setup_s + s.solve.solve_s,
+            // Empty on steps that reused the last pressure (numerics.pressure_tol).
+            s.solve
+                .map_or(String::new(), |st| format!("{:.3e}", st.relative_residual)),
+            s.solve.map_or(0, |st| st.iterations),
+            s.solve.map_or(0.0, |st| st.setup_s + st.solve_s),
         );
         if !s.pressure_drop.is_finite() {
             return Err(Error::Run {

@@ -176,6 +176,12 @@ pub struct Numerics {
     /// Stop with an error after this many steps.
     #[serde(default = "d_max_steps")]
     pub max_steps: usize,
+    /// Adaptive pressure update (dimensionless, >= 0; 0 = solve every step, the default). The
+    /// pressure equation is assembled every step; when the last solution still satisfies it to
+    /// ||b - A p_last||_1 <= pressure_tol ||b||_1 (the flux imbalance it leaves, relative to the
+    /// throughput), the solve is skipped and the last face fluxes, divergence-free, are reused.
+    #[serde(default)]
+    pub pressure_tol: f64,
 }
 
 impl Default for Numerics {
@@ -187,6 +193,7 @@ impl Default for Numerics {
             gravity: d_g(),
             velocity_scale: None,
             max_steps: d_max_steps(),
+            pressure_tol: 0.0,
         }
     }
 }
@@ -533,6 +540,7 @@ impl Scene {
             .into());
         }
         in_range("numerics.gravity", n.gravity, 0.0, 1e3)?;
+        in_range("numerics.pressure_tol", n.pressure_tol, 0.0, 1.0)?;
         if let Some(t) = n.end_time {
             positive("numerics.end_time", t)?;
         }

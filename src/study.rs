@@ -23,6 +23,9 @@ pub enum Vary {
     Limiter,
     /// A set of solver configurations (reference: cholesky).
     Solver,
+    /// The adaptive pressure update: `numerics.pressure_tol` from 1e-1 down by 10 per level,
+    /// then 0 (a solve every step, the reference).
+    Pressure,
 }
 
 /// One level's result.
@@ -34,6 +37,8 @@ pub struct Level {
     pub wall_s: f64,
     /// Steps.
     pub steps: usize,
+    /// Pressure solves.
+    pub solves: usize,
     /// Delta p (dimensionless).
     pub dp: f64,
     /// Relative mass-balance error.
@@ -53,6 +58,7 @@ fn run_level(text: &str, base: &Path, sets: &[String]) -> Result<Level> {
         setting: String::new(),
         wall_s: t0.elapsed().as_secs_f64(),
         steps: sim.step,
+        solves: sim.pressure_solves,
         dp: sim.pressure_drop(),
         mass_error: sim.mass.relative_error(),
         c: sim.c.clone(),
@@ -117,6 +123,19 @@ pub fn run(
                     ]),
                 ));
             }
+        }
+        Vary::Pressure => {
+            for k in 0..levels - 1 {
+                let t = 1e-1 * 1e-1f64.powi(k as i32);
+                runs.push((
+                    format!("pressure_tol={t:.0e}"),
+                    with(vec![format!("numerics.pressure_tol={t:e}")]),
+                ));
+            }
+            runs.push((
+                "pressure_tol=0".into(),
+                with(vec!["numerics.pressure_tol=0".into()]),
+            ));
         }
         Vary::Limiter => {
             for l in Limiter::ALL.iter().rev() {
@@ -198,10 +217,11 @@ pub fn run(
     );
     let _ = writeln!(
         s,
-        "| setting | wall [s] | steps | dp | mass error | error of dp | L1 error of C |"
+        "| setting | wall [s] | steps | pressure solves | dp | mass error | error of dp | L1 error of C |"
     );
-    let _ = writeln!(s, "|---|---|---|---|---|---|---|");
-    let mut csv = String::from("setting,wall_s,steps,dp,mass_error,dp_error,c_l1_error\n");
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|");
+    let mut csv =
+        String::from("setting,wall_s,steps,pressure_solves,dp,mass_error,dp_error,c_l1_error\n");
     let mut pts = Vec::new();
     for l in &results {
         let err = (l.dp - dp_ref).abs();
@@ -218,13 +238,13 @@ pub fn run(
         };
         let _ = writeln!(
             s,
-            "| {} | {:.2} | {} | {:.6} | {:.1e} | {:.3e} | {:.3e} |",
-            l.setting, l.wall_s, l.steps, l.dp, l.mass_error, err, l1
+            "| {} | {:.2} | {} | {} | {:.6} | {:.1e} | {:.3e} | {:.3e} |",
+            l.setting, l.wall_s, l.steps, l.solves, l.dp, l.mass_error, err, l1
         );
         let _ = writeln!(
             csv,
-            "{},{},{},{},{:e},{:e},{:e}",
-            l.setting, l.wall_s, l.steps, l.dp, l.mass_error, err, l1
+            "{},{},{},{},{},{:e},{:e},{:e}",
+            l.setting, l.wall_s, l.steps, l.solves, l.dp, l.mass_error, err, l1
         );
         if err > 0.0 {
             pts.push((l.wall_s, err));

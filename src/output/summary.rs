@@ -34,6 +34,11 @@ pub struct SolverBlock {
     pub solves: usize,
     /// Largest final relative residual of any solve.
     pub max_relative_residual: f64,
+    /// Steps that reused the last solution (adaptive update, `numerics.pressure_tol`).
+    pub reused_steps: usize,
+    /// Largest relative flux change between consecutive solves, max |dq| / max |q| (adaptive
+    /// update only; 0 otherwise).
+    pub max_flux_change: f64,
 }
 
 /// Concentration statistics.
@@ -118,8 +123,10 @@ impl Summary {
             linear_solver: SolverBlock {
                 name: sim.scene.linear_solver.label(),
                 total_iterations: sim.solver_iterations,
-                solves: sim.step + 1,
+                solves: sim.pressure_solves,
                 max_relative_residual: sim.max_residual,
+                reused_steps: sim.reused_pressure,
+                max_flux_change: sim.max_flux_change,
             },
             concentration: ConcentrationBlock {
                 max: sim.c.iter().fold(0.0, |a: f64, &b| a.max(b)),
