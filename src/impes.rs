@@ -742,27 +742,38 @@ impl<'s> Simulation<'s> {
     pub fn stable_dt(&self) -> f64 {
         let g = &self.grid;
         let (nx, ny) = (g.nx, g.ny);
-        let mut dt = f64::INFINITY;
         let settle = !self.settle_coef.is_empty();
-        // Only what leaves k can drive w C below zero: inflow faces carry C_f >= 0 and do not count.
-        let out = |b: f64, q: f64, leaving: bool| if leaving { b * q.abs() } else { 0.0 };
+        // A w_k / (2 sum_f B_f |q_f|) over the faces through which k loses particles (inflow
+        // faces carry C_f >= 0 and do not count), row by row and branch-free so it vectorises;
+        // a cell that loses nothing gives +inf.
+        let a = g.area();
+        let mut dt = f64::INFINITY;
         for j in 0..ny {
+            let (x0, y0, y1) = (j * (nx + 1), j * nx, (j + 1) * nx);
+            let (qx, bx) = (&self.qx[x0..x0 + nx + 1], &self.bx[x0..x0 + nx + 1]);
+            let (qb, bb) = (&self.qy[y0..y0 + nx], &self.by[y0..y0 + nx]);
+            let (qt, bt) = (&self.qy[y1..y1 + nx], &self.by[y1..y1 + nx]);
+            let w = &self.w[y0..y0 + nx];
+            // Settling (coef > 0 downward) leaves through the bottom face, or the top one for
+            // buoyant particles; walls carry no flux.
+            let (sb, st) = if settle {
+                (
+                    (j > 0).then(|| &self.settle_coef[y0..y0 + nx]),
+                    (j + 1 < ny).then(|| &self.settle_coef[y1..y1 + nx]),
+                )
+            } else {
+                (None, None)
+            };
             for i in 0..nx {
-                let (fl, fr) = (g.xface(i, j), g.xface(i + 1, j));
-                let (fb, ft) = (g.yface(i, j), g.yface(i, j + 1));
-                let (ql, qr, qb, qt) = (self.qx[fl], self.qx[fr], self.qy[fb], self.qy[ft]);
-                let mut s = out(self.bx[fl], ql, ql < 0.0) + out(self.bx[fr], qr, qr > 0.0);
-                s += out(self.by[fb], qb, qb < 0.0) + out(self.by[ft], qt, qt > 0.0);
-                if settle {
-                    // Settling (coef > 0 downward) leaves through the bottom face, or the top one
-                    // for buoyant particles; walls carry no flux.
-                    let (cb, ct) = (self.settle_coef[fb], self.settle_coef[ft]);
-                    s += out(self.by[fb], cb, cb > 0.0 && j > 0);
-                    s += out(self.by[ft], ct, ct < 0.0 && j + 1 < ny);
+                let mut s = bx[i] * (-qx[i]).max(0.0) + bx[i + 1] * qx[i + 1].max(0.0);
+                s += bb[i] * (-qb[i]).max(0.0) + bt[i] * qt[i].max(0.0);
+                if let Some(c) = sb {
+                    s += bb[i] * c[i].max(0.0);
                 }
-                if s > 0.0 {
-                    dt = dt.min(g.area() * self.w[g.cell(i, j)] / (2.0 * s));
+                if let Some(c) = st {
+                    s += bt[i] * (-c[i]).max(0.0);
                 }
+                dt = dt.min(a * w[i] / (2.0 * s));
             }
         }
         dt * self.scene.numerics.cfl
@@ -869,11 +880,15 @@ impl<'s> Simulation<'s> {
         let Some(lag) = &self.lag else { return };
         let r = (self.time - lag.t_new) / (lag.t_new - lag.t_old);
         let nxf = self.qx.len();
-        let q = self.qx.iter_mut().chain(self.qy.iter_mut());
-        for ((q, o), n) in q.zip(&lag.q_old).zip(&lag.q_new) {
-            *q = n + r * (n - o);
+        let (old, new) = (lag.q_old.split_at(nxf), lag.q_new.split_at(nxf));
+        for (q, (o, n)) in [
+            (&mut self.qx, (old.0, new.0)),
+            (&mut self.qy, (old.1, new.1)),
+        ] {
+            for ((q, o), n) in q.iter_mut().zip(o).zip(n) {
+                *q = n + r * (n - o);
+            }
         }
-        debug_assert_eq!(lag.q_new.len(), nxf + self.qy.len());
     }
 
     /// One IMPES step, at most `dt_max` long.
@@ -885,7 +900,9 @@ impl<'s> Simulation<'s> {
             self.schedule_pressure();
             Some(st)
         } else {
+            let t0 = Instant::now();
             self.predict_fluxes();
+            self.times.solve += t0.elapsed().as_secs_f64();
             self.reused_pressure += 1;
             None
         };
@@ -945,27 +962,37 @@ impl<'s> Simulation<'s> {
         tr.limited = 0;
         // Stage 1: m1 = m + dt L(C).
         tr.fluxes(&inp, &self.c);
-        tr.limit_packing(&self.grid, &self.m, &self.cap, dt)
+        let (in1, out1) = tr
+            .stage(&self.grid, &self.m, &self.cap, dt, &mut self.m1)
             .map_err(err)?;
-        let (in1, out1) = tr.apply(&self.grid, &self.m, &self.cap, dt, &mut self.m1);
-        for k in 0..self.m1.len() {
-            self.c1[k] = self.m1[k] / self.w[k];
+        for ((c, m), w) in self.c1.iter_mut().zip(&self.m1).zip(&self.w) {
+            *c = m / w;
         }
         // Stage 2: m = (m + (m1 + dt L(C1))) / 2.
         tr.fluxes(&inp, &self.c1);
-        tr.limit_packing(&self.grid, &self.m1, &self.cap, dt)
+        let (in2, out2) = tr
+            .stage(&self.grid, &self.m1, &self.cap, dt, &mut self.m2)
             .map_err(|m| run_err(self.time, self.step, m))?;
-        let (in2, out2) = tr.apply(&self.grid, &self.m1, &self.cap, dt, &mut self.m2);
         self.limited_fluxes += tr.limited;
         let cmax = sc.particles.max_concentration;
-        for k in 0..self.m.len() {
-            self.m[k] = 0.5 * (self.m[k] + self.m2[k]);
-            self.c[k] = (self.m[k] / self.w[k]).min(cmax);
+        let mut total = 0.0;
+        let cells = self
+            .m
+            .iter_mut()
+            .zip(&self.m2)
+            .zip(&mut self.c)
+            .zip(&self.w);
+        for (((m, m2), c), w) in cells {
+            *m = 0.5 * (*m + m2);
+            *c = (*m / w).min(cmax);
+            total += *m;
         }
         self.mass.injected += 0.5 * dt * (in1 + in2);
         self.mass.outflow += 0.5 * dt * (out1 + out2);
-        self.mass.stored = self.stored();
-        if let Some(k) = self.c.iter().position(|c| !c.is_finite()) {
+        self.mass.stored = total * self.grid.area();
+        // A NaN in m makes the sum NaN (min() would hide it in C).
+        if !total.is_finite() {
+            let k = self.m.iter().position(|m| !m.is_finite()).unwrap_or(0);
             return Err(run_err(
                 self.time,
                 self.step,

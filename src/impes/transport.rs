@@ -42,8 +42,10 @@ pub(crate) struct StageInputs<'a> {
 
 /// Workspace of the transport (allocated once per run).
 pub(crate) struct Transport {
+    /// Row buffers of the x slopes and of two rows' y slopes.
     sx: Vec<f64>,
     sy: Vec<f64>,
+    sy2: Vec<f64>,
     pub fx: Vec<f64>,
     pub fy: Vec<f64>,
     ylo: Vec<f64>,
@@ -51,6 +53,8 @@ pub(crate) struct Transport {
     flo: Vec<f64>,
     fhi: Vec<f64>,
     stack: Vec<usize>,
+    /// Cells whose inflow the packing limiter scaled (their neighbours are updated again too).
+    touched: Vec<usize>,
     queued: Vec<bool>,
     visits: Vec<u8>,
     /// Number of flux scalings by the packing limiter in the last step.
@@ -61,8 +65,9 @@ impl Transport {
     pub fn new(g: &Grid) -> Self {
         let n = g.cells();
         Self {
-            sx: vec![0.0; n],
-            sy: vec![0.0; n],
+            sx: vec![0.0; g.nx],
+            sy: vec![0.0; g.nx],
+            sy2: vec![0.0; g.nx],
             fx: vec![0.0; g.xfaces()],
             fy: vec![0.0; g.yfaces()],
             ylo: vec![0.0; g.yfaces()],
@@ -70,33 +75,49 @@ impl Transport {
             flo: vec![0.0; g.yfaces()],
             fhi: vec![0.0; g.yfaces()],
             stack: Vec::with_capacity(n),
+            touched: Vec::new(),
             queued: vec![false; n],
             visits: vec![0; n],
             limited: 0,
         }
     }
 
-    /// Limited slopes of C in x and y (first order next to walls and the outlet).
-    fn slopes(&mut self, s: &StageInputs<'_>, c: &[f64]) {
+    /// Particle face fluxes (per face, nondimensional) of concentration field `c`.
+    pub fn fluxes(&mut self, s: &StageInputs<'_>, c: &[f64]) {
         // One monomorphised loop per limiter: the match is outside the cell loop.
         match s.limiter {
-            Limiter::Upwind => {
-                self.sx.fill(0.0);
-                self.sy.fill(0.0);
-            }
-            Limiter::Minmod => self.slopes_with(s, c, |a, b| Limiter::Minmod.slope(a, b)),
-            Limiter::VanLeer => self.slopes_with(s, c, |a, b| Limiter::VanLeer.slope(a, b)),
-            Limiter::Superbee => self.slopes_with(s, c, |a, b| Limiter::Superbee.slope(a, b)),
-            Limiter::Mc => self.slopes_with(s, c, |a, b| Limiter::Mc.slope(a, b)),
+            Limiter::Upwind => self.fluxes_with(s, c, |_, _| 0.0),
+            Limiter::Minmod => self.fluxes_with(s, c, |a, b| Limiter::Minmod.slope(a, b)),
+            Limiter::VanLeer => self.fluxes_with(s, c, |a, b| Limiter::VanLeer.slope(a, b)),
+            Limiter::Superbee => self.fluxes_with(s, c, |a, b| Limiter::Superbee.slope(a, b)),
+            Limiter::Mc => self.fluxes_with(s, c, |a, b| Limiter::Mc.slope(a, b)),
         }
     }
 
-    fn slopes_with(&mut self, s: &StageInputs<'_>, c: &[f64], slope: impl Fn(f64, f64) -> f64) {
+    /// MUSCL face values and upwind fluxes in one sweep over the rows: the limited slopes live
+    /// in row buffers (x slopes of row j, y slopes of rows j - 1 and j) that stay in L1, so each
+    /// field crosses memory once (first order next to walls and the outlet).
+    fn fluxes_with(&mut self, s: &StageInputs<'_>, c: &[f64], slope: impl Fn(f64, f64) -> f64) {
         let g = s.grid;
         let (nx, ny) = (g.nx, g.ny);
+        let settle = s.settling.is_some();
+        let (sx, mut sy_dn, mut sy_up) = (&mut self.sx, &mut self.sy, &mut self.sy2);
+        let y_slopes = |j: usize, out: &mut [f64]| {
+            if j == 0 || j + 1 == ny {
+                out.fill(0.0);
+            } else {
+                let r = j * nx;
+                let (cd, cm, cu) = (&c[r - nx..r], &c[r..r + nx], &c[r + nx..r + 2 * nx]);
+                for i in 0..nx {
+                    out[i] = slope(cm[i] - cd[i], cu[i] - cm[i]);
+                }
+            }
+        };
+        y_slopes(0, sy_dn);
         for j in 0..ny {
             let r = j * nx;
-            let (cr, sx) = (&c[r..r + nx], &mut self.sx[r..r + nx]);
+            let fr = j * (nx + 1);
+            let cr = &c[r..r + nx];
             // Ghost at the inlet: the injected concentration; zero gradient at the outlet.
             sx[0] = if nx > 1 {
                 slope(cr[0] - s.c_in, cr[1] - cr[0])
@@ -107,58 +128,56 @@ impl Transport {
                 sx[i] = slope(cr[i] - cr[i - 1], cr[i + 1] - cr[i]);
             }
             sx[nx - 1] = 0.0;
-        }
-        self.sy[..nx].fill(0.0);
-        self.sy[(ny - 1) * nx..].fill(0.0);
-        for j in 1..ny - 1 {
-            let r = j * nx;
-            let (cd, cm, cu) = (&c[r - nx..r], &c[r..r + nx], &c[r + nx..r + 2 * nx]);
-            let sy = &mut self.sy[r..r + nx];
-            for i in 0..nx {
-                sy[i] = slope(cm[i] - cd[i], cu[i] - cm[i]);
-            }
-        }
-    }
-
-    /// Particle face fluxes (per face, nondimensional) of concentration field `c`.
-    pub fn fluxes(&mut self, s: &StageInputs<'_>, c: &[f64]) {
-        self.slopes(s, c);
-        let g = s.grid;
-        let (nx, ny) = (g.nx, g.ny);
-        for j in 0..ny {
-            let r = j * nx;
-            let fr = j * (nx + 1);
+            let (qx, fx) = (&s.qx[fr..fr + nx + 1], &mut self.fx[fr..fr + nx + 1]);
             // Inlet: the prescribed flux carries C_in (it is never negative).
-            self.fx[fr] = s.qx[fr] * s.c_in;
+            fx[0] = qx[0] * s.c_in;
             for i in 1..nx {
-                let q = s.qx[fr + i];
-                let (kl, kr) = (r + i - 1, r + i);
+                let q = qx[i];
                 let cf = if q >= 0.0 {
-                    c[kl] + 0.5 * self.sx[kl]
+                    cr[i - 1] + 0.5 * sx[i - 1]
                 } else {
-                    c[kr] - 0.5 * self.sx[kr]
+                    cr[i] - 0.5 * sx[i]
                 };
-                self.fx[fr + i] = q * cf;
+                fx[i] = q * cf;
             }
             // Outlet: zero-gradient, so the boundary value is the last cell's.
-            self.fx[fr + nx] = s.qx[fr + nx] * c[r + nx - 1];
-        }
-        for i in 0..nx {
-            self.fy[i] = 0.0;
-            self.fy[ny * nx + i] = 0.0;
-        }
-        for j in 1..ny {
-            for i in 0..nx {
-                let f = j * nx + i;
-                let (kd, ku) = (f - nx, f);
-                let q = s.qy[f];
-                let lo = c[kd] + 0.5 * self.sy[kd];
-                let hi = c[ku] - 0.5 * self.sy[ku];
-                self.ylo[f] = lo;
-                self.yhi[f] = hi;
-                self.fy[f] = q * if q >= 0.0 { lo } else { hi };
+            fx[nx] = qx[nx] * cr[nx - 1];
+            if let Some(bx) = s.bx {
+                for (f, b) in fx.iter_mut().zip(&bx[fr..fr + nx + 1]) {
+                    *f *= b;
+                }
             }
+            if j == 0 {
+                continue;
+            }
+            // y faces between rows j - 1 and j.
+            y_slopes(j, sy_up);
+            let (cd, f0) = (&c[r - nx..r], r);
+            let (qy, fy) = (&s.qy[f0..f0 + nx], &mut self.fy[f0..f0 + nx]);
+            for i in 0..nx {
+                let lo = cd[i] + 0.5 * sy_dn[i];
+                let hi = cr[i] - 0.5 * sy_up[i];
+                let q = qy[i];
+                fy[i] = q * if q >= 0.0 { lo } else { hi };
+            }
+            if settle {
+                self.ylo[f0..f0 + nx]
+                    .iter_mut()
+                    .zip(cd.iter().zip(sy_dn.iter()))
+                    .for_each(|(o, (c, d))| *o = c + 0.5 * d);
+                self.yhi[f0..f0 + nx]
+                    .iter_mut()
+                    .zip(cr.iter().zip(sy_up.iter()))
+                    .for_each(|(o, (c, d))| *o = c - 0.5 * d);
+            } else if let Some(by) = s.by {
+                for (f, b) in fy.iter_mut().zip(&by[f0..f0 + nx]) {
+                    *f *= b;
+                }
+            }
+            std::mem::swap(&mut sy_dn, &mut sy_up);
         }
+        self.fy[..nx].fill(0.0);
+        self.fy[ny * nx..].fill(0.0);
         if let Some(st) = &s.settling {
             // Godunov flux of F(C) = -v_St w dx C f(C) (positive up) between the states below (lo)
             // and above (hi) each interior face; C f(C) is unimodal with its maximum at cstar.
@@ -197,15 +216,10 @@ impl Transport {
                 };
                 self.fy[f] -= coef * g;
             }
-        }
-        if let Some(bx) = s.bx {
-            for (f, b) in self.fx.iter_mut().zip(bx) {
-                *f *= b;
-            }
-        }
-        if let Some(by) = s.by {
-            for (f, b) in self.fy.iter_mut().zip(by) {
-                *f *= b;
+            if let Some(by) = s.by {
+                for (f, b) in self.fy.iter_mut().zip(by) {
+                    *f *= b;
+                }
             }
         }
     }
@@ -221,21 +235,27 @@ impl Transport {
         (inflow, outflow)
     }
 
-    /// Scales the fluxes into cells that would exceed w C_max, conservatively; the donors of the
-    /// scaled fluxes are checked again, so the packed front grows upstream. A cell revisited more
-    /// than `MAX_VISITS` times (a circulation loop converging geometrically) has its inflow closed
-    /// entirely, which ends the loop: with no inflow it can only lose particles.
-    pub fn limit_packing(
+    /// One Euler stage: m_out = m + dt * (divergence of the fluxes) / area, with the fluxes into
+    /// cells that would exceed w C_max scaled conservatively first; the donors of the scaled
+    /// fluxes are checked again, so the packed front grows upstream. A cell revisited more than
+    /// `MAX_VISITS` times (a circulation loop converging geometrically) has its inflow closed
+    /// entirely, which ends the loop: with no inflow it can only lose particles. Values are
+    /// clipped to [0, cap] only at round-off level (any clipped mass shows in the mass balance).
+    /// Returns the (inlet, outlet) particle fluxes of the stage.
+    pub fn stage(
         &mut self,
         g: &Grid,
         m: &[f64],
         cap: &[f64],
         dt: f64,
-    ) -> Result<(), String> {
+        m_out: &mut [f64],
+    ) -> Result<(f64, f64), String> {
         let n = g.cells();
         let a_dt = g.area() / dt;
+        let s = dt / g.area();
         self.stack.clear();
-        // First pass row by row (no index division): net inflow = l - r + b - t.
+        self.touched.clear();
+        // The update and the search for overfull cells in one pass, row by row.
         let (nx, ny) = (g.nx, g.ny);
         for j in 0..ny {
             let (fx, fb, ft) = (
@@ -246,6 +266,7 @@ impl Transport {
             for i in 0..nx {
                 let k = j * nx + i;
                 let net = fx[i] - fx[i + 1] + fb[i] - ft[i];
+                m_out[k] = (m[k] + s * net).clamp(0.0, cap[k]);
                 if m[k] + net / a_dt > cap[k] {
                     self.stack.push(k);
                     self.queued[k] = true;
@@ -274,6 +295,7 @@ impl Transport {
                 (((cap[k] - m[k]) * a_dt + outflow) / inflow).clamp(0.0, 1.0)
             };
             self.limited += 1;
+            self.touched.push(k);
             let (i, j) = (k % nx, k / nx);
             let push = |d: Option<usize>, stack: &mut Vec<usize>, queued: &mut Vec<bool>| {
                 if let Some(d) = d
@@ -312,29 +334,27 @@ impl Transport {
                 );
             }
         }
-        Ok(())
-    }
-
-    /// m_out = m + dt * (divergence of the current fluxes) / area; returns (inlet, outlet) particle
-    /// fluxes of this stage. Values are clipped to [0, cap] only at round-off level; any clipped
-    /// mass shows in the mass balance.
-    pub fn apply(
-        &self,
-        g: &Grid,
-        m: &[f64],
-        cap: &[f64],
-        dt: f64,
-        m_out: &mut [f64],
-    ) -> (f64, f64) {
-        let (nx, ny) = (g.nx, g.ny);
-        let s = dt / g.area();
-        for j in 0..ny {
-            for i in 0..nx {
-                let k = g.cell(i, j);
+        // A scaled face changes the cell it feeds and its donor, which the stack has visited.
+        for t in 0..self.touched.len() {
+            let k = self.touched[t];
+            let (i, j) = (k % nx, k / nx);
+            let div = self.fx[g.xface(i, j)] - self.fx[g.xface(i + 1, j)] + self.fy[g.yface(i, j)]
+                - self.fy[g.yface(i, j + 1)];
+            m_out[k] = (m[k] + s * div).clamp(0.0, cap[k]);
+            for d in [
+                (i > 0).then(|| k - 1),
+                (i + 1 < nx).then(|| k + 1),
+                (j > 0).then(|| k - nx),
+                (j + 1 < ny).then(|| k + nx),
+            ]
+            .into_iter()
+            .flatten()
+            {
+                let (i, j) = (d % nx, d / nx);
                 let div = self.fx[g.xface(i, j)] - self.fx[g.xface(i + 1, j)]
                     + self.fy[g.yface(i, j)]
                     - self.fy[g.yface(i, j + 1)];
-                m_out[k] = (m[k] + s * div).clamp(0.0, cap[k]);
+                m_out[d] = (m[d] + s * div).clamp(0.0, cap[d]);
             }
         }
         let (mut inl, mut out) = (0.0, 0.0);
@@ -342,6 +362,6 @@ impl Transport {
             inl += self.fx[g.xface(0, j)];
             out += self.fx[g.xface(nx, j)];
         }
-        (inl, out)
+        Ok((inl, out))
     }
 }
