@@ -77,10 +77,14 @@ fn scaling(c: &mut Criterion) {
         for (nx, ny) in sizes {
             let (a, b) = matrix(nx, ny, packed);
             let kind = if packed { "packed" } else { "clean" };
-            let mut specs: Vec<(&str, Box<dyn proppant::linsolve::LinearSolverSpec>)> = vec![(
-                "cg+multigrid",
-                toml::from_str("type = \"cg\"\n[preconditioner]\ntype = \"multigrid\"").unwrap(),
-            )];
+            let mg = "type = \"cg\"\n[preconditioner]\ntype = \"multigrid\"";
+            let mut specs: Vec<(&str, Box<dyn proppant::linsolve::LinearSolverSpec>)> = vec![
+                ("cg+multigrid", toml::from_str(mg).unwrap()),
+                (
+                    "cg+multigrid_kcycle",
+                    toml::from_str(&format!("{mg}\nkcycle = true\nprecision = \"f64\"")).unwrap(),
+                ),
+            ];
             if nx <= 1201 {
                 specs.push(("cholesky", toml::from_str("type = \"cholesky\"").unwrap()));
             }

@@ -154,7 +154,7 @@ fn non_convergence_is_an_error() {
 }
 
 /// Multigrid settings beyond the registry default (W-cycle, one sweep, a 4-unknown coarsest
-/// level, the f64 cycle; odd grid sizes whose last aggregates are 1 cell wide) still make CG agree
+/// level, the f64 cycle, the K-cycle; odd grid sizes whose last aggregates are 1 cell wide) still make CG agree
 /// with Cholesky, with the bound of `every_solver_agrees_with_cholesky`.
 #[test]
 fn multigrid_variants_agree_with_cholesky() {
@@ -167,6 +167,7 @@ fn multigrid_variants_agree_with_cholesky() {
                 "sweeps = 1",
                 "coarsest = 4",
                 "precision = \"f64\"",
+                "kcycle = true\nprecision = \"f64\"",
             ] {
                 let spec: Box<dyn LinearSolverSpec> = toml::from_str(&format!(
                     "type = \"cg\"\nrtol = 1e-12\n[preconditioner]\ntype = \"multigrid\"\n{pc}"
@@ -179,4 +180,15 @@ fn multigrid_variants_agree_with_cholesky() {
             }
         }
     }
+}
+
+/// The K-cycle's coarse CG steps need the f64 cycle; asking for it in f32 is an error naming both.
+#[test]
+fn kcycle_in_f32_is_rejected() {
+    let (a, _) = system(31, 11, "clean");
+    let spec: Box<dyn LinearSolverSpec> =
+        toml::from_str("type = \"cg\"\n[preconditioner]\ntype = \"multigrid\"\nkcycle = true")
+            .unwrap();
+    let err = spec.build(&a).err().expect("kcycle in f32 accepted");
+    assert!(err.contains("kcycle") && err.contains("f64"), "{err}");
 }

@@ -35,6 +35,14 @@ pub struct Multigrid {
     /// Coarse cycles per level: 1 = V-cycle, 2 = W-cycle.
     #[serde(default = "default_cycle_index")]
     pub cycle_index: usize,
+    /// K-cycle (Notay & Vassilevski, Numer. Linear Algebra Appl. 15 (2008) 473-487): on every
+    /// coarse level but the coarsest, the coarse correction is up to two flexible-CG steps
+    /// preconditioned by the next level's cycle, instead of one scaled cycle (the CG step sizes
+    /// replace the over-correction). The preconditioner is then nonlinear: for `cg` (flexible,
+    /// Polak-Ribiere), not for BiCGStab or GMRES. Needs `precision = "f64"`: in f32 the coarse CG
+    /// steps lose the packed states (27 CG iterations instead of 8 on the packed 301 x 101 matrix).
+    #[serde(default)]
+    pub kcycle: bool,
     /// Arithmetic of the cycle: `f32` (half the memory traffic; for CG and GMRES) or `f64` (an
     /// exactly linear preconditioner, which BiCGStab's short recurrences need on packed states).
     #[serde(default)]
@@ -74,6 +82,7 @@ impl Default for Multigrid {
             sweeps: default_sweeps(),
             overcorrection: default_over(),
             cycle_index: default_cycle_index(),
+            kcycle: false,
             precision: Precision::default(),
         }
     }
@@ -396,8 +405,10 @@ struct Level<T: Real> {
     x: Vec<T>,
     b: Vec<T>,
     r: Vec<T>,
-    /// The W-cycle's running coarse solution.
+    /// The W-cycle's running coarse solution; the K-cycle's right-hand side.
     acc: Vec<T>,
+    /// The K-cycle's two search directions and their images under A (empty without it).
+    kc: [Vec<T>; 4],
     /// One grid row of partial sums, and one of zeros (the neighbours beyond a wall).
     t: Vec<T>,
     zeros: Vec<T>,
@@ -415,6 +426,7 @@ impl<T: Real> Level<T> {
             b: vec![z; len],
             r: vec![z; len],
             acc: vec![z; len],
+            kc: Default::default(),
             t: vec![z; nx],
             zeros: vec![z; nx],
         }
@@ -526,6 +538,7 @@ struct MgPc<T: Real> {
     cx: Vec<f64>,
     sweeps: usize,
     cycle_index: usize,
+    kcycle: bool,
 }
 
 /// nx of a five-point matrix on an nx x ny grid numbered x fastest (row 0 = [0, 1, nx]).
@@ -570,6 +583,11 @@ impl<T: Real> MgPc<T> {
         let (fine, coarse) = self.levels.split_at_mut(l + 1);
         let (f, c) = (&fine[l], &mut coarse[0]);
         restrict(f.a.nx, f.a.ny, c.a.nx, &f.r, &mut c.b);
+        if self.kcycle && l + 2 < self.levels.len() {
+            self.krylov_correction(l + 1);
+            self.prolong_and_smooth(l, 1.0);
+            return;
+        }
         self.cycle(l + 1);
         // W-cycle (cycle_index 2): further coarse cycles on the coarse residual equation. Two
         // steps of a symmetric iteration from zero are again a symmetric operator.
@@ -587,9 +605,14 @@ impl<T: Real> MgPc<T> {
                 }
             }
         }
+        self.prolong_and_smooth(l, self.overcorrection);
+    }
+
+    /// x_l += w P x_(l+1), then the post-smoothing.
+    fn prolong_and_smooth(&mut self, l: usize, w: f64) {
         let (fine, coarse) = self.levels.split_at_mut(l + 1);
         let (f, c) = (&mut fine[l], &coarse[0]);
-        let w = T::of(self.overcorrection);
+        let w = T::of(w);
         let (nx, cx) = (f.a.nx, c.a.nx);
         for j in 0..f.a.ny {
             let xc = &c.x[(j / 2) * cx..(j / 2) * cx + cx];
@@ -600,6 +623,61 @@ impl<T: Real> MgPc<T> {
         }
         for _ in 0..self.sweeps {
             f.sweep(1, false);
+        }
+    }
+
+    /// The K-cycle's coarse correction on level l: x = two flexible-CG steps on A x = b from
+    /// x = 0, each preconditioned by one cycle from level l (the second skipped when the first
+    /// reduced the residual by 4, Notay's threshold). Dot products in f64.
+    fn krylov_correction(&mut self, l: usize) {
+        let dot = |a: &[T], b: &[T]| a.iter().zip(b).map(|(x, y)| x.to() * y.to()).sum::<f64>();
+        {
+            let c = &mut self.levels[l];
+            if c.kc[0].len() != c.b.len() {
+                c.kc = std::array::from_fn(|_| vec![T::default(); c.b.len()]);
+            }
+            c.acc.copy_from_slice(&c.b);
+        }
+        self.cycle(l);
+        let c = &mut self.levels[l];
+        let [d1, v1, ..] = &mut c.kc;
+        d1.copy_from_slice(&c.x);
+        c.a.product(d1, v1);
+        let rho1 = dot(d1, v1);
+        if !(rho1 > 0.0) {
+            c.x.fill(T::default());
+            return;
+        }
+        let a1 = dot(d1, &c.acc) / rho1;
+        // b <- r1 = b - a1 A d1.
+        let (mut rr0, mut rr1) = (0.0, 0.0);
+        for (b, v) in c.b.iter_mut().zip(v1.iter()) {
+            rr0 += b.to() * b.to();
+            *b = T::of(b.to() - a1 * v.to());
+            rr1 += b.to() * b.to();
+        }
+        if rr1 <= 0.0625 * rr0 {
+            for (x, d) in c.x.iter_mut().zip(d1.iter()) {
+                *x = T::of(a1 * d.to());
+            }
+            return;
+        }
+        self.cycle(l);
+        let c = &mut self.levels[l];
+        let [d1, v1, d2, v2] = &mut c.kc;
+        d2.copy_from_slice(&c.x);
+        c.a.product(d2, v2);
+        let (gamma, beta, a2r) = (dot(d2, v1), dot(d2, v2), dot(d2, &c.b));
+        let rho2 = beta - gamma * gamma / rho1;
+        if !(rho2 > 0.0) {
+            for (x, d) in c.x.iter_mut().zip(d1.iter()) {
+                *x = T::of(a1 * d.to());
+            }
+            return;
+        }
+        let (c1, c2) = (a1 - gamma * a2r / (rho1 * rho2), a2r / rho2);
+        for ((x, p), q) in c.x.iter_mut().zip(d1.iter()).zip(d2.iter()) {
+            *x = T::of(c1 * p.to() + c2 * q.to());
         }
     }
 }
@@ -661,6 +739,12 @@ impl PreconditionerSpec for Multigrid {
                 self.overcorrection, self.sweeps, self.cycle_index
             ));
         }
+        if self.kcycle && self.precision != Precision::F64 {
+            return Err(
+                "multigrid: kcycle = true needs precision = \"f64\" (in f32 its coarse CG steps lose packed states)"
+                    .into(),
+            );
+        }
         let shape = "multigrid needs the five-point matrix of an nx x ny grid";
         let nx = infer_nx(a).ok_or(shape)?;
         let map = CsrMap::new(a, nx).map_err(|_| shape.to_string())?;
@@ -688,6 +772,7 @@ impl Multigrid {
             cb: vec![0.0; nx * ny],
             cx: vec![0.0; nx * ny],
             cycle_index: self.cycle_index,
+            kcycle: self.kcycle,
             sweeps: self.sweeps,
         })
     }
@@ -712,6 +797,10 @@ crate::register_closure!(
         (
             "cycle_index",
             "coarse cycles per level: 1 = V-cycle, 2 = W-cycle"
+        ),
+        (
+            "kcycle",
+            "true: K-cycle (two flexible-CG steps per coarse level; cg only, precision = \"f64\")"
         ),
         (
             "precision",
