@@ -5,15 +5,13 @@
 
 use std::fmt::Write as _;
 use std::path::Path;
-use std::sync::Mutex;
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::output;
 use crate::output::summary::Summary;
 use crate::paper::{SCENES, scene};
-use crate::run::{RunOptions, run_scene};
+use crate::run::{RunOptions, run_pool};
 
 /// One benchmarked run.
 pub struct Row {
@@ -39,51 +37,30 @@ const OVERHEAD: [(&str, &[&str]); 4] = [
 ];
 
 fn run_all(work: Vec<(String, crate::scene::Scene)>, jobs: usize) -> Result<Vec<Row>> {
-    let next = AtomicUsize::new(0);
-    let rows: Mutex<Vec<Option<Result<Summary>>>> =
-        Mutex::new((0..work.len()).map(|_| None).collect());
-    std::thread::scope(|s| {
-        for _ in 0..jobs.max(1).min(work.len().max(1)) {
-            s.spawn(|| {
-                loop {
-                    let i = next.fetch_add(1, Ordering::SeqCst);
-                    let Some((name, sc)) = work.get(i) else { break };
-                    let opts = RunOptions {
-                        out: None,
-                        progress: false,
-                        label: name.clone(),
-                        estimate_error: false,
-                    };
-                    let r = run_scene(sc, &opts);
-                    if let Ok(s) = &r {
-                        eprintln!(
-                            "{name:>32}: {} steps, {:.2} s, dp = {:.4}",
-                            s.steps, s.wall_time_s, s.pressure_drop.dimensionless
-                        );
-                    }
-                    if let Ok(mut v) = rows.lock() {
-                        v[i] = Some(r);
-                    }
-                }
-            });
-        }
-    });
-    let rows = rows.into_inner().map_err(|_| Error::Run {
-        time: 0.0,
-        step: 0,
-        msg: "a benchmark thread panicked".into(),
-    })?;
-    work.into_iter()
-        .zip(rows)
-        .map(|((name, _), r)| {
-            let summary = r.unwrap_or_else(|| {
-                Err(Error::Run {
-                    time: 0.0,
-                    step: 0,
-                    msg: format!("{name} was not run"),
-                })
-            })?;
-            Ok(Row { name, summary })
+    let work: Vec<_> = work
+        .into_iter()
+        .map(|(name, sc)| {
+            let opts = RunOptions {
+                label: name,
+                ..RunOptions::default()
+            };
+            (sc, opts)
+        })
+        .collect();
+    let done = |o: &RunOptions, s: &Summary| {
+        eprintln!(
+            "{:>32}: {} steps, {:.2} s, dp = {:.4}",
+            o.label, s.steps, s.wall_time_s, s.pressure_drop.dimensionless
+        );
+    };
+    run_pool(&work, jobs, &done)
+        .into_iter()
+        .zip(work)
+        .map(|(r, (_, o))| {
+            Ok(Row {
+                name: o.label,
+                summary: r?,
+            })
         })
         .collect()
 }

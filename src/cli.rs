@@ -147,6 +147,9 @@ enum Command {
         /// No progress bar.
         #[arg(long)]
         quiet: bool,
+        /// Runs at once (one thread each; default 2).
+        #[arg(long, default_value_t = 2)]
+        jobs: usize,
     },
 }
 
@@ -270,6 +273,7 @@ where
                     progress: !quiet,
                     label,
                     estimate_error,
+                    bars: None,
                 },
             )?;
             let est = s
@@ -381,8 +385,9 @@ where
             sets,
             out,
             quiet,
-        }) => paper(full, nx, ny, &sets, &out, !quiet),
-        None => paper(cli.full, None, None, &[], &cli.out, true),
+            jobs,
+        }) => paper(full, nx, ny, &sets, &out, !quiet, jobs),
+        None => paper(cli.full, None, None, &[], &cli.out, true, 2),
     }
 }
 
@@ -393,13 +398,14 @@ fn paper(
     sets: &[String],
     out: &std::path::Path,
     progress: bool,
+    jobs: usize,
 ) -> anyhow::Result<String> {
     let (dx, dy) = if full { (301, 101) } else { DEFAULT_PAPER_GRID };
     let (nx, ny) = (nx.unwrap_or(dx), ny.unwrap_or(dy));
-    if nx < 2 || ny < 2 {
-        bail!("--nx and --ny must be >= 2");
+    if nx < 2 || ny < 2 || !(1..=64).contains(&jobs) {
+        bail!("--nx and --ny must be >= 2 and --jobs in 1..=64");
     }
-    let (_, table) = crate::paper::compare(nx, ny, sets, out, progress)?;
+    let (_, table) = crate::paper::compare(nx, ny, sets, out, progress, jobs)?;
     Ok(format!(
         "{table}\nwrote {}/ (summary.json, concentration.png, fields.vti per scene; table1.md)\n",
         out.display()

@@ -4,11 +4,13 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
+use indicatif::MultiProgress;
 use serde::Deserialize;
 
 use crate::error::{Error, Result};
 use crate::output;
-use crate::run::{RunOptions, run_scene};
+use crate::output::summary::Summary;
+use crate::run::{RunOptions, run_pool};
 use crate::scene::Scene;
 
 /// The eight paper scenes: (name, TOML text).
@@ -127,8 +129,10 @@ pub fn compare(
     sets: &[String],
     out: &Path,
     progress: bool,
+    jobs: usize,
 ) -> Result<(Vec<PaperResult>, String)> {
-    let mut results = Vec::new();
+    let bars = progress.then(MultiProgress::new);
+    let mut work = Vec::new();
     for (name, base, extra) in runs() {
         let mut all = vec![format!("grid.nx={nx}"), format!("grid.ny={ny}")];
         all.extend(extra);
@@ -138,20 +142,35 @@ pub fn compare(
         let opts = RunOptions {
             out: Some(out.join(&name)),
             progress,
-            label: name.clone(),
+            label: name,
             estimate_error: false,
+            bars: bars.clone(),
         };
-        let s = run_scene(&sc, &opts)?;
-        eprintln!(
-            "{name:>28}: dp = {:>12.4} ({:.3e} Pa), {} steps, {:.1} s, mass error {:.1e}",
+        work.push((sc, opts));
+    }
+    let done = |o: &RunOptions, s: &Summary| {
+        let line = format!(
+            "{:>28}: dp = {:>12.4} ({:.3e} Pa), {} steps, {:.1} s, mass error {:.1e}",
+            o.label,
             s.pressure_drop.dimensionless,
             s.pressure_drop.pa,
             s.steps,
             s.wall_time_s,
             s.mass_balance.relative_error
         );
+        match &bars {
+            Some(m) => m.suspend(|| eprintln!("{line}")),
+            None => eprintln!("{line}"),
+        }
+    };
+    let t0 = std::time::Instant::now();
+    let summaries = run_pool(&work, jobs, &done);
+    let wall = t0.elapsed().as_secs_f64();
+    let mut results = Vec::new();
+    for (r, (_, o)) in summaries.into_iter().zip(work) {
+        let s = r?;
         results.push(PaperResult {
-            name,
+            name: o.label,
             pressure_drop: s.pressure_drop.dimensionless,
             steps: s.steps,
             wall_s: s.wall_time_s,
@@ -159,14 +178,21 @@ pub fn compare(
             phases: s.time_per_phase_s,
         });
     }
-    let table = format_table(&results, nx, ny);
+    let table = format_table(&results, nx, ny, jobs, wall);
     output::ensure_dir(out)?;
     output::write_atomic(&out.join("table1.md"), table.as_bytes())?;
     Ok((results, table))
 }
 
 /// Table 1 side by side with our values, and the cost of every run by phase.
-pub fn format_table(results: &[PaperResult], nx: usize, ny: usize) -> String {
+/// `jobs` runs ran at once, in `wall` seconds in all.
+pub fn format_table(
+    results: &[PaperResult],
+    nx: usize,
+    ny: usize,
+    jobs: usize,
+    wall: f64,
+) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
@@ -221,6 +247,9 @@ pub fn format_table(results: &[PaperResult], nx: usize, ny: usize) -> String {
             r.mass_error
         );
     }
-    let _ = writeln!(s, "total wall time {total:.1} s");
+    let _ = writeln!(
+        s,
+        "{wall:.1} s wall on {jobs} thread(s) (sum of the runs' time loops {total:.1} s)"
+    );
     s
 }

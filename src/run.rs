@@ -6,7 +6,10 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use indicatif::{ProgressBar, ProgressStyle};
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
 
 use crate::error::{Error, Result};
 use crate::impes::{Observer, Simulation, StepInfo};
@@ -24,6 +27,8 @@ pub struct RunOptions {
     pub label: String,
     /// Also run the scene on a mesh coarser by 2 and report a Delta p error estimate.
     pub estimate_error: bool,
+    /// Draw the bar in this group (runs on several threads share the terminal).
+    pub bars: Option<MultiProgress>,
 }
 
 struct Recorder {
@@ -149,7 +154,10 @@ pub fn run_scene(scene: &Scene, opts: &RunOptions) -> Result<Summary> {
             .progress_chars("=> "),
         );
         b.set_prefix(opts.label.clone());
-        b
+        match &opts.bars {
+            Some(m) => m.add(b),
+            None => b,
+        }
     });
     let mut rec = Recorder {
         csv: String::from(CSV_HEADER),
@@ -193,4 +201,48 @@ pub fn run_scene(scene: &Scene, opts: &RunOptions) -> Result<Summary> {
         write_outputs(&sim, &summary, dir, &rec.csv, &rec.snapshots)?;
     }
     res.map(|()| summary)
+}
+
+/// Runs every scene of `work` with its options on `jobs` threads (each run is single-threaded;
+/// two runs on two cores share the memory bandwidth). `done` is called as each run finishes.
+/// Results come back in the order of `work`.
+pub fn run_pool(
+    work: &[(Scene, RunOptions)],
+    jobs: usize,
+    done: &(dyn Fn(&RunOptions, &Summary) + Sync),
+) -> Vec<Result<Summary>> {
+    let next = AtomicUsize::new(0);
+    let results: Mutex<Vec<Option<Result<Summary>>>> =
+        Mutex::new((0..work.len()).map(|_| None).collect());
+    std::thread::scope(|s| {
+        for _ in 0..jobs.clamp(1, work.len().max(1)) {
+            s.spawn(|| {
+                loop {
+                    let i = next.fetch_add(1, Ordering::SeqCst);
+                    let Some((sc, opts)) = work.get(i) else { break };
+                    let r = run_scene(sc, opts);
+                    if let Ok(summary) = &r {
+                        done(opts, summary);
+                    }
+                    if let Ok(mut v) = results.lock() {
+                        v[i] = Some(r);
+                    }
+                }
+            });
+        }
+    });
+    let results = results.into_inner().unwrap_or_else(|e| e.into_inner());
+    results
+        .into_iter()
+        .zip(work)
+        .map(|(r, (_, opts))| {
+            r.unwrap_or_else(|| {
+                Err(Error::Run {
+                    time: 0.0,
+                    step: 0,
+                    msg: format!("{}: the run's thread panicked", opts.label),
+                })
+            })
+        })
+        .collect()
 }

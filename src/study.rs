@@ -194,7 +194,9 @@ pub fn run(
         let n = results.len();
         let (a, b, c) = (results[n - 3].dp, results[n - 2].dp, results[n - 1].dp);
         let p = ((a - b).abs() / (b - c).abs()).log2();
-        if p.is_finite() && p > 0.0 {
+        // The scheme is at most second order: an observed order far outside [0.5, 3] means the
+        // levels are not in the asymptotic range, where extrapolation would only mislead.
+        if p.is_finite() && (0.5..=3.0).contains(&p) {
             (Some(p), Some(c + (c - b) / (2f64.powf(p) - 1.0)))
         } else {
             (Some(p), None)
