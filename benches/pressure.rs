@@ -82,7 +82,7 @@ fn scaling(c: &mut Criterion) {
                 ("cg+multigrid", toml::from_str(mg).unwrap()),
                 (
                     "cg+multigrid_kcycle",
-                    toml::from_str(&format!("{mg}\nkcycle = true\nprecision = \"f64\"")).unwrap(),
+                    toml::from_str(&format!("{mg}\nkcycle = true")).unwrap(),
                 ),
             ];
             if nx <= 1201 {

@@ -167,6 +167,7 @@ fn multigrid_variants_agree_with_cholesky() {
                 "sweeps = 1",
                 "coarsest = 4",
                 "precision = \"f64\"",
+                "kcycle = true",
                 "kcycle = true\nprecision = \"f64\"",
             ] {
                 let spec: Box<dyn LinearSolverSpec> = toml::from_str(&format!(
@@ -180,15 +181,4 @@ fn multigrid_variants_agree_with_cholesky() {
             }
         }
     }
-}
-
-/// The K-cycle's coarse CG steps need the f64 cycle; asking for it in f32 is an error naming both.
-#[test]
-fn kcycle_in_f32_is_rejected() {
-    let (a, _) = system(31, 11, "clean");
-    let spec: Box<dyn LinearSolverSpec> =
-        toml::from_str("type = \"cg\"\n[preconditioner]\ntype = \"multigrid\"\nkcycle = true")
-            .unwrap();
-    let err = spec.build(&a).err().expect("kcycle in f32 accepted");
-    assert!(err.contains("kcycle") && err.contains("f64"), "{err}");
 }

@@ -39,8 +39,9 @@ pub struct Multigrid {
     /// coarse level but the coarsest, the coarse correction is up to two flexible-CG steps
     /// preconditioned by the next level's cycle, instead of one scaled cycle (the CG step sizes
     /// replace the over-correction). The preconditioner is then nonlinear: for `cg` (flexible,
-    /// Polak-Ribiere), not for BiCGStab or GMRES. Needs `precision = "f64"`: in f32 the coarse CG
-    /// steps lose the packed states (27 CG iterations instead of 8 on the packed 301 x 101 matrix).
+    /// Polak-Ribiere), not for BiCGStab or GMRES. The CG steps run in f64 with the f64 operator
+    /// whatever `precision` says: with the rounded f32 operator they lost the packed states (27
+    /// CG iterations instead of 11 on the packed 301 x 101 matrix).
     #[serde(default)]
     pub kcycle: bool,
     /// Arithmetic of the cycle: `f32` (half the memory traffic; for CG and GMRES) or `f64` (an
@@ -407,8 +408,9 @@ struct Level<T: Real> {
     r: Vec<T>,
     /// The W-cycle's running coarse solution; the K-cycle's right-hand side.
     acc: Vec<T>,
-    /// The K-cycle's two search directions and their images under A (empty without it).
-    kc: [Vec<T>; 4],
+    /// The K-cycle's f64 work vectors (empty without it): d1, A d1, d2, A d2, and the
+    /// right-hand side, then the residual r1.
+    kc: [Vec<f64>; 5],
     /// One grid row of partial sums, and one of zeros (the neighbours beyond a wall).
     t: Vec<T>,
     zeros: Vec<T>,
@@ -628,56 +630,65 @@ impl<T: Real> MgPc<T> {
 
     /// The K-cycle's coarse correction on level l: x = two flexible-CG steps on A x = b from
     /// x = 0, each preconditioned by one cycle from level l (the second skipped when the first
-    /// reduced the residual by 4, Notay's threshold). Dot products in f64.
+    /// reduced the residual by 4, Notay's threshold). Vectors, products and dots in f64.
     fn krylov_correction(&mut self, l: usize) {
-        let dot = |a: &[T], b: &[T]| a.iter().zip(b).map(|(x, y)| x.to() * y.to()).sum::<f64>();
+        let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
         {
             let c = &mut self.levels[l];
             if c.kc[0].len() != c.b.len() {
-                c.kc = std::array::from_fn(|_| vec![T::default(); c.b.len()]);
+                c.kc = std::array::from_fn(|_| vec![0.0; c.b.len()]);
             }
-            c.acc.copy_from_slice(&c.b);
+            let [.., b0] = &mut c.kc;
+            for (o, b) in b0.iter_mut().zip(&c.b) {
+                *o = b.to();
+            }
         }
         self.cycle(l);
         let c = &mut self.levels[l];
-        let [d1, v1, ..] = &mut c.kc;
-        d1.copy_from_slice(&c.x);
-        c.a.product(d1, v1);
+        let [d1, v1, .., b0] = &mut c.kc;
+        for (d, x) in d1.iter_mut().zip(&c.x) {
+            *d = x.to();
+        }
+        // Products with the f64 operator: the rounded one loses the packed rows' cancellation.
+        c.a64.product(d1, v1);
         let rho1 = dot(d1, v1);
         if !(rho1 > 0.0) {
             c.x.fill(T::default());
             return;
         }
-        let a1 = dot(d1, &c.acc) / rho1;
-        // b <- r1 = b - a1 A d1.
+        let a1 = dot(d1, b0) / rho1;
+        // b0 <- r1 = b - a1 A d1, the second cycle's right-hand side.
         let (mut rr0, mut rr1) = (0.0, 0.0);
-        for (b, v) in c.b.iter_mut().zip(v1.iter()) {
-            rr0 += b.to() * b.to();
-            *b = T::of(b.to() - a1 * v.to());
-            rr1 += b.to() * b.to();
+        for ((r, v), b) in b0.iter_mut().zip(v1.iter()).zip(c.b.iter_mut()) {
+            rr0 += *r * *r;
+            *r -= a1 * v;
+            rr1 += *r * *r;
+            *b = T::of(*r);
         }
         if rr1 <= 0.0625 * rr0 {
             for (x, d) in c.x.iter_mut().zip(d1.iter()) {
-                *x = T::of(a1 * d.to());
+                *x = T::of(a1 * d);
             }
             return;
         }
         self.cycle(l);
         let c = &mut self.levels[l];
-        let [d1, v1, d2, v2] = &mut c.kc;
-        d2.copy_from_slice(&c.x);
-        c.a.product(d2, v2);
-        let (gamma, beta, a2r) = (dot(d2, v1), dot(d2, v2), dot(d2, &c.b));
+        let [d1, v1, d2, v2, r1] = &mut c.kc;
+        for (d, x) in d2.iter_mut().zip(&c.x) {
+            *d = x.to();
+        }
+        c.a64.product(d2, v2);
+        let (gamma, beta, a2r) = (dot(d2, v1), dot(d2, v2), dot(d2, r1));
         let rho2 = beta - gamma * gamma / rho1;
         if !(rho2 > 0.0) {
             for (x, d) in c.x.iter_mut().zip(d1.iter()) {
-                *x = T::of(a1 * d.to());
+                *x = T::of(a1 * d);
             }
             return;
         }
         let (c1, c2) = (a1 - gamma * a2r / (rho1 * rho2), a2r / rho2);
         for ((x, p), q) in c.x.iter_mut().zip(d1.iter()).zip(d2.iter()) {
-            *x = T::of(c1 * p.to() + c2 * q.to());
+            *x = T::of(c1 * p + c2 * q);
         }
     }
 }
@@ -739,12 +750,6 @@ impl PreconditionerSpec for Multigrid {
                 self.overcorrection, self.sweeps, self.cycle_index
             ));
         }
-        if self.kcycle && self.precision != Precision::F64 {
-            return Err(
-                "multigrid: kcycle = true needs precision = \"f64\" (in f32 its coarse CG steps lose packed states)"
-                    .into(),
-            );
-        }
         let shape = "multigrid needs the five-point matrix of an nx x ny grid";
         let nx = infer_nx(a).ok_or(shape)?;
         let map = CsrMap::new(a, nx).map_err(|_| shape.to_string())?;
@@ -800,7 +805,7 @@ crate::register_closure!(
         ),
         (
             "kcycle",
-            "true: K-cycle (two flexible-CG steps per coarse level; cg only, precision = \"f64\")"
+            "true: K-cycle (two flexible-CG steps per coarse level; cg only)"
         ),
         (
             "precision",
