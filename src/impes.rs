@@ -191,9 +191,9 @@ pub struct Simulation<'s> {
     pub pressure_solves: usize,
     /// Steps that reused the last pressure solution (`numerics.pressure_tol`).
     pub reused_pressure: usize,
-    /// Largest relative flux change between consecutive pressure solves (measured only with
-    /// the adaptive update): max_f |q_f(t_n) - q_f(t_n-1)| / max_f |q_f(t_n)|.
-    pub max_flux_change: f64,
+    /// Largest error of the adaptive update's flux predictor, measured at each solve:
+    /// max_f |q_f - q_f,predicted| / max_f |q_f| (0 without the adaptive update).
+    pub max_predictor_error: f64,
     /// Adaptive pressure update state (`numerics.pressure_tol` > 0).
     lag: Option<PressureLag>,
     /// Flux scalings by the packing limiter over the run.
@@ -401,7 +401,7 @@ impl<'s> Simulation<'s> {
             max_residual: 0.0,
             pressure_solves: 0,
             reused_pressure: 0,
-            max_flux_change: 0.0,
+            max_predictor_error: 0.0,
             lag: (sc.numerics.pressure_tol > 0.0).then(PressureLag::default),
             limited_fluxes: 0,
             cap,
@@ -854,7 +854,7 @@ impl<'s> Simulation<'s> {
                 qmax = qmax.max(a.abs());
             }
             let e = if qmax > 0.0 { dq / qmax } else { 0.0 };
-            self.max_flux_change = self.max_flux_change.max(e);
+            self.max_predictor_error = self.max_predictor_error.max(e);
             let span = t - lag.t_new;
             let grow = if e > 0.0 {
                 (tol / e).sqrt().min(2.0)

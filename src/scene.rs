@@ -176,10 +176,13 @@ pub struct Numerics {
     /// Stop with an error after this many steps.
     #[serde(default = "d_max_steps")]
     pub max_steps: usize,
-    /// Adaptive pressure update (dimensionless, >= 0; 0 = solve every step, the default). The
-    /// pressure equation is assembled every step; when the last solution still satisfies it to
-    /// ||b - A p_last||_1 <= pressure_tol ||b||_1 (the flux imbalance it leaves, relative to the
-    /// throughput), the solve is skipped and the last face fluxes, divergence-free, are reused.
+    /// Adaptive pressure update (dimensionless, in [0, 1]; 0 = solve every step, the default).
+    /// Between solves transport uses the face fluxes extrapolated linearly in time from the last
+    /// two solves (divergence-free without sources; with moving walls or leak-off the sources
+    /// are extrapolated with them); each solve measures the prediction's error
+    /// e = max |q - q_predicted| / max |q| and the next one comes after the last interval times
+    /// sqrt(pressure_tol / e), at most doubling. Keep it well above the Krylov rtol, whose noise
+    /// the predictor would otherwise chase. See `impes::PressureLag`.
     #[serde(default)]
     pub pressure_tol: f64,
 }

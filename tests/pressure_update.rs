@@ -29,7 +29,7 @@ fn run(name: &str, extra: &[&str]) -> (f64, usize, usize, f64) {
         sim.pressure_drop(),
         sim.step,
         sim.pressure_solves,
-        sim.max_flux_change,
+        sim.max_predictor_error,
     )
 }
 

@@ -36,9 +36,9 @@ pub struct SolverBlock {
     pub max_relative_residual: f64,
     /// Steps that reused the last solution (adaptive update, `numerics.pressure_tol`).
     pub reused_steps: usize,
-    /// Largest relative flux change between consecutive solves, max |dq| / max |q| (adaptive
-    /// update only; 0 otherwise).
-    pub max_flux_change: f64,
+    /// Largest error of the adaptive update's flux predictor at a solve,
+    /// max |q - q_predicted| / max |q| (0 without the adaptive update).
+    pub max_predictor_error: f64,
 }
 
 /// Concentration statistics.
@@ -126,7 +126,7 @@ impl Summary {
                 solves: sim.pressure_solves,
                 max_relative_residual: sim.max_residual,
                 reused_steps: sim.reused_pressure,
-                max_flux_change: sim.max_flux_change,
+                max_predictor_error: sim.max_predictor_error,
             },
             concentration: ConcentrationBlock {
                 max: sim.c.iter().fold(0.0, |a: f64, &b| a.max(b)),
