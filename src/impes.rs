@@ -118,8 +118,6 @@ struct PressureLag {
     /// Their times.
     t_old: f64,
     t_new: f64,
-    /// Solves so far that the lag has seen.
-    solves: usize,
     /// Solve again at the first step starting at or after this time.
     next: f64,
 }
@@ -843,9 +841,9 @@ impl<'s> Simulation<'s> {
     fn schedule_pressure(&mut self) {
         let tol = self.scene.numerics.pressure_tol;
         let Some(lag) = &mut self.lag else { return };
-        let nxf = self.qx.len();
         let t = self.time;
-        if lag.solves >= 2 {
+        // q_old is empty until two solves lie behind.
+        if !lag.q_old.is_empty() {
             let r = (t - lag.t_new) / (lag.t_new - lag.t_old);
             let (mut dq, mut qmax) = (0.0f64, 0.0f64);
             let q = self.qx.iter().chain(&self.qy);
@@ -870,9 +868,7 @@ impl<'s> Simulation<'s> {
         lag.q_new.clear();
         lag.q_new.extend_from_slice(&self.qx);
         lag.q_new.extend_from_slice(&self.qy);
-        debug_assert_eq!(lag.q_new.len(), nxf + self.qy.len());
         (lag.t_old, lag.t_new) = (lag.t_new, t);
-        lag.solves += 1;
     }
 
     /// Between solves: the fluxes extrapolated from the last two solves (see [`PressureLag`]).

@@ -43,9 +43,9 @@ struct Recorder {
 impl Observer for Recorder {
     fn on_step(&mut self, sim: &Simulation<'_>, s: &StepInfo) -> Result<()> {
         let m = &sim.mass;
-        let _ = writeln!(
+        let _ = write!(
             self.csv,
-            "{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{},{},{:.3e}",
+            "{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},",
             s.time * sim.scales.time,
             s.dt * sim.scales.time,
             s.pressure_drop,
@@ -53,12 +53,18 @@ impl Observer for Recorder {
             m.stored,
             m.outflow,
             m.relative_error(),
-            // Empty on steps that reused the last pressure (numerics.pressure_tol).
-            s.solve
-                .map_or(String::new(), |st| format!("{:.3e}", st.relative_residual)),
-            s.solve.map_or(0, |st| st.iterations),
-            s.solve.map_or(0.0, |st| st.setup_s + st.solve_s),
         );
+        // The residual is empty on steps that reused the last pressure (numerics.pressure_tol).
+        let _ = match s.solve {
+            Some(st) => writeln!(
+                self.csv,
+                "{:.3e},{},{:.3e}",
+                st.relative_residual,
+                st.iterations,
+                st.setup_s + st.solve_s
+            ),
+            None => writeln!(self.csv, ",0,{:.3e}", 0.0),
+        };
         if !s.pressure_drop.is_finite() {
             return Err(Error::Run {
                 time: s.time,

@@ -4,7 +4,6 @@
 mod common;
 
 use proppant::impes::{Observer, Quiet, Simulation, StepInfo};
-use proppant::scene::Scene;
 
 /// Mass-balance tolerance: the scheme is conservative, so the error is the round-off of summing
 /// ~1e3-1e4 steps of ~1e3 cell updates (~1e-15 each, relative).
@@ -33,11 +32,7 @@ fn check(sim: &Simulation<'_>, what: &str) {
     );
 }
 
-fn paper(name: &str, extra: &[&str]) -> Scene {
-    let mut sets: Vec<String> = vec!["grid.nx=60".into(), "grid.ny=20".into()];
-    sets.extend(extra.iter().map(|s| s.to_string()));
-    proppant::paper::scene(name, &sets).unwrap()
-}
+use common::paper_scene as paper;
 
 #[test]
 fn all_paper_scenes_conserve_mass_and_stay_bounded() {

@@ -5,13 +5,8 @@
 mod common;
 
 use proppant::impes::{Quiet, Simulation};
-use proppant::scene::Scene;
 
-fn paper(name: &str, extra: &[&str]) -> Scene {
-    let mut sets: Vec<String> = vec!["grid.nx=60".into(), "grid.ny=20".into()];
-    sets.extend(extra.iter().map(|s| s.to_string()));
-    proppant::paper::scene(name, &sets).unwrap()
-}
+use common::paper_scene as paper;
 
 fn run(name: &str, extra: &[&str]) -> (f64, usize, usize, f64) {
     let s = paper(name, extra);
@@ -71,9 +66,10 @@ fn steady_fluxes_need_few_solves() {
     );
 }
 
-/// The predicted fluxes are a combination of two solves' fluxes with the same inlet fluxes, so
-/// they are divergence-free as the solves are: with a direct solver, to round-off (1e-13 per
-/// solve, times at most 1 + 2 r with the extrapolation ratio r <= 2).
+/// The predicted fluxes are a combination of two solves' fluxes with the same inlet fluxes,
+/// (1 + r) q_new - r q_old with the extrapolation ratio 0 <= r <= 2, so their divergence is at
+/// most (1 + 2 r) <= 5 times the larger of the two solves' (measured here with a direct solver),
+/// plus the combination's own round-off (a few eps of max |q|).
 #[test]
 fn predicted_fluxes_are_divergence_free() {
     let s = paper(
@@ -81,22 +77,25 @@ fn predicted_fluxes_are_divergence_free() {
         &["numerics.pressure_tol=1e-2", "linear_solver.type=cholesky"],
     );
     let mut sim = Simulation::new(&s).unwrap();
-    let (mut reused, mut worst) = (0, 0.0f64);
+    let (mut reused, mut solved, mut predicted) = (0, 0.0f64, 0.0f64);
     for _ in 0..400 {
         let info = sim.step(f64::INFINITY).unwrap();
         let d = divergence(&sim);
         if info.solve.is_none() {
             reused += 1;
-            worst = worst.max(d);
+            predicted = predicted.max(d);
+        } else {
+            solved = solved.max(d);
         }
     }
+    eprintln!("divergence / max |q|: solves {solved:e}, predictions {predicted:e}");
     assert!(
         reused > 100,
         "only {reused} of 400 steps reused the pressure"
     );
     assert!(
-        worst < 1e-12 * 5.0,
-        "divergence {worst:e} of predicted fluxes"
+        predicted <= 5.0 * solved + 8.0 * f64::EPSILON,
+        "divergence {predicted:e} of predicted fluxes, {solved:e} of solved ones"
     );
 }
 

@@ -334,22 +334,18 @@ impl Transport {
                 );
             }
         }
-        // A scaled face changes the cell it feeds and its donor, which the stack has visited.
+        // A scaled face changes the cell it feeds and its donor: update both again (the four
+        // neighbours cover every donor).
         for t in 0..self.touched.len() {
             let k = self.touched[t];
             let (i, j) = (k % nx, k / nx);
-            let div = self.fx[g.xface(i, j)] - self.fx[g.xface(i + 1, j)] + self.fy[g.yface(i, j)]
-                - self.fy[g.yface(i, j + 1)];
-            m_out[k] = (m[k] + s * div).clamp(0.0, cap[k]);
-            for d in [
+            let neighbours = [
                 (i > 0).then(|| k - 1),
                 (i + 1 < nx).then(|| k + 1),
                 (j > 0).then(|| k - nx),
                 (j + 1 < ny).then(|| k + nx),
-            ]
-            .into_iter()
-            .flatten()
-            {
+            ];
+            for d in std::iter::once(k).chain(neighbours.into_iter().flatten()) {
                 let (i, j) = (d % nx, d / nx);
                 let div = self.fx[g.xface(i, j)] - self.fx[g.xface(i + 1, j)]
                     + self.fy[g.yface(i, j)]

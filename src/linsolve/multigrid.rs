@@ -16,7 +16,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::{CsrMatrix, Preconditioner, PreconditionerSpec};
+use super::{CsrMatrix, Preconditioner, PreconditionerSpec, dot};
 use crate::registry::Kind;
 
 /// Geometric multigrid V-cycle (see the module docs).
@@ -632,7 +632,6 @@ impl<T: Real> MgPc<T> {
     /// x = 0, each preconditioned by one cycle from level l (the second skipped when the first
     /// reduced the residual by 4, Notay's threshold). Vectors, products and dots in f64.
     fn krylov_correction(&mut self, l: usize) {
-        let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
         {
             let c = &mut self.levels[l];
             if c.kc[0].len() != c.b.len() {
@@ -666,9 +665,7 @@ impl<T: Real> MgPc<T> {
             *b = T::of(*r);
         }
         if rr1 <= 0.0625 * rr0 {
-            for (x, d) in c.x.iter_mut().zip(d1.iter()) {
-                *x = T::of(a1 * d);
-            }
+            set_scaled(&mut c.x, a1, d1);
             return;
         }
         self.cycle(l);
@@ -681,15 +678,20 @@ impl<T: Real> MgPc<T> {
         let (gamma, beta, a2r) = (dot(d2, v1), dot(d2, v2), dot(d2, r1));
         let rho2 = beta - gamma * gamma / rho1;
         if !(rho2 > 0.0) {
-            for (x, d) in c.x.iter_mut().zip(d1.iter()) {
-                *x = T::of(a1 * d);
-            }
+            set_scaled(&mut c.x, a1, d1);
             return;
         }
         let (c1, c2) = (a1 - gamma * a2r / (rho1 * rho2), a2r / rho2);
         for ((x, p), q) in c.x.iter_mut().zip(d1.iter()).zip(d2.iter()) {
             *x = T::of(c1 * p + c2 * q);
         }
+    }
+}
+
+/// x = a d, rounded to the cycle's precision.
+fn set_scaled<T: Real>(x: &mut [T], a: f64, d: &[f64]) {
+    for (x, d) in x.iter_mut().zip(d) {
+        *x = T::of(a * d);
     }
 }
 

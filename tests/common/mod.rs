@@ -28,3 +28,10 @@ pub fn scene(text: &str, sets: &[&str]) -> proppant::scene::Scene {
 pub fn base_scene() -> String {
     std::fs::read_to_string(tests_dir().join("scenes/base.toml")).expect("tests/scenes/base.toml")
 }
+
+/// An embedded paper scene on the tests' 60 x 20 mesh, with overrides.
+pub fn paper_scene(name: &str, extra: &[&str]) -> proppant::scene::Scene {
+    let mut sets: Vec<String> = vec!["grid.nx=60".into(), "grid.ny=20".into()];
+    sets.extend(extra.iter().map(|s| s.to_string()));
+    proppant::paper::scene(name, &sets).unwrap()
+}
