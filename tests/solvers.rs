@@ -206,3 +206,54 @@ fn kcycle_iterations_do_not_grow_with_the_mesh() {
         assert!(its[1] <= its[0] + 1, "{kind}: {its:?}");
     }
 }
+
+/// A lagged hierarchy (`lag = 0`) built on the clean matrix still solves the packed one to the
+/// tolerance (CG multiplies by the current matrix), in more iterations than a fresh hierarchy;
+/// those extra iterations make it rebuild at the next setup, after which it reproduces the fresh
+/// hierarchy's solve exactly (same levels, same arithmetic).
+#[test]
+fn lagged_multigrid_rebuilds_when_iterations_grow() {
+    let spec = |lag: &str| -> Box<dyn LinearSolverSpec> {
+        toml::from_str(&format!(
+            "type = \"cg\"\nrtol = 1e-10\n[preconditioner]\ntype = \"multigrid\"\n{lag}"
+        ))
+        .unwrap()
+    };
+    let (clean, b_clean) = system(93, 27, "clean");
+    let (packed, b) = system(93, 27, "packed");
+    let (reference, bound, _) = reference(&packed, &b);
+    let fresh = |a: &CsrMatrix, b: &[f64]| {
+        let mut s = spec("").build(a).unwrap();
+        s.setup(a).unwrap();
+        let mut x = vec![0.0; a.n];
+        (s.solve(a, b, &mut x).unwrap().iterations, x)
+    };
+    let (fresh_its, fresh_x) = fresh(&packed, &b);
+
+    let mut s = spec("lag = 0").build(&clean).unwrap();
+    s.setup(&clean).unwrap();
+    let mut x = vec![0.0; clean.n];
+    let clean_its = s.solve(&clean, &b_clean, &mut x).unwrap().iterations;
+    assert_eq!(
+        clean_its,
+        fresh(&clean, &b_clean).0,
+        "first build is a fresh one"
+    );
+
+    s.setup(&packed).unwrap();
+    let mut x = vec![0.0; packed.n];
+    let stale = s.solve(&packed, &b, &mut x).unwrap();
+    let err = rel_diff(&x, &reference);
+    assert!(err < bound, "stale hierarchy: {err:e} > {bound:e}");
+    eprintln!(
+        "iterations: clean {clean_its}, packed fresh {fresh_its}, stale {}",
+        stale.iterations
+    );
+    assert!(stale.iterations > clean_its && stale.iterations > fresh_its);
+
+    s.setup(&packed).unwrap();
+    let mut x = vec![0.0; packed.n];
+    let rebuilt = s.solve(&packed, &b, &mut x).unwrap().iterations;
+    assert_eq!(rebuilt, fresh_its);
+    assert_eq!(x, fresh_x, "a rebuilt hierarchy is the fresh one");
+}

@@ -48,6 +48,14 @@ pub struct Multigrid {
     /// exactly linear preconditioner, which BiCGStab's short recurrences need on packed states).
     #[serde(default)]
     pub precision: Precision,
+    /// Lagged hierarchy: keep the coarse levels (Galerkin operators, their smoothers, the
+    /// coarsest factor) of an earlier step's matrix, and rebuild them only after a solve took
+    /// more than `lag` iterations beyond the first solve after the last rebuild (the pressure
+    /// matrix changes slowly between steps). The finest level always smooths with the current
+    /// matrix and CG multiplies by it, so the answer meets the tolerance either way; only the
+    /// iteration count can grow. `None` (default): rebuild at every setup.
+    #[serde(default)]
+    pub lag: Option<usize>,
 }
 
 /// Floating-point type of the multigrid cycle.
@@ -85,6 +93,7 @@ impl Default for Multigrid {
             cycle_index: default_cycle_index(),
             kcycle: false,
             precision: Precision::default(),
+            lag: None,
         }
     }
 }
@@ -117,7 +126,7 @@ trait Real:
 {
     fn of(v: f64) -> Self;
     fn to(self) -> f64;
-    /// The smallest value of this type >= v.
+    /// A value of this type >= v (v >= 0), at most two units in the last place above it.
     fn at_least(v: f64) -> Self;
 }
 impl Real for f64 {
@@ -139,8 +148,9 @@ impl Real for f32 {
         f64::from(self)
     }
     fn at_least(v: f64) -> Self {
-        let r = v as f32;
-        if f64::from(r) >= v { r } else { r.next_up() }
+        // Rounding to nearest loses at most 2^-24 relative, less than the 2^-23 added first;
+        // unlike a compare and next_up, this vectorises.
+        (v * (1.0 + f64::from(f32::EPSILON))) as f32
     }
 }
 
@@ -414,6 +424,8 @@ struct Level<T: Real> {
     /// One grid row of partial sums, and one of zeros (the neighbours beyond a wall).
     t: Vec<T>,
     zeros: Vec<T>,
+    /// Two rows of f64 off-diagonal sums for `refresh`.
+    off: [Vec<f64>; 2],
 }
 
 impl<T: Real> Level<T> {
@@ -431,40 +443,64 @@ impl<T: Real> Level<T> {
             kc: Default::default(),
             t: vec![z; nx],
             zeros: vec![z; nx],
+            off: [vec![0.0; nx], vec![0.0; nx]],
         }
     }
 
     /// Rounds the operator to the cycle's precision so that it stays (weakly) diagonally
     /// dominant: the diagonal is the sum of the rounded couplings' magnitudes plus the f64
     /// excess d - sum |couplings|, rounded up. A rounded diagonal alone could fall below the
-    /// couplings in the rows that sum to zero and make the smoothed operator indefinite.
+    /// couplings in the rows that sum to zero and make the smoothed operator indefinite. Row by
+    /// row and branch-free, so it vectorises (it runs at every setup on the finest level).
     fn refresh(&mut self, l: usize) -> Result<(), String> {
         let (nx, ny, s) = (self.a64.nx, self.a64.ny, &self.a64);
         for k in 0..s.len() {
             self.a.e[k] = T::of(s.e[k]);
             self.a.n[k] = T::of(s.n[k]);
         }
+        let [o64, ot] = &mut self.off;
+        let mut bad = false;
         for j in 0..ny {
+            let o = j * nx;
+            let (e, n, et, nt) = (
+                &s.e[o..o + nx],
+                &s.n[o..o + nx],
+                &self.a.e[o..o + nx],
+                &self.a.n[o..o + nx],
+            );
             for i in 0..nx {
-                let k = j * nx + i;
-                let d = s.d[k];
-                if !(d > 0.0) {
-                    return Err(format!("multigrid level {l}: diagonal {k} is {d}, not > 0"));
-                }
-                let mut off64 = s.e[k].abs() + s.n[k].abs();
-                let mut offt = self.a.e[k].to().abs() + self.a.n[k].to().abs();
-                if i > 0 {
-                    off64 += s.e[k - 1].abs();
-                    offt += self.a.e[k - 1].to().abs();
-                }
-                if j > 0 {
-                    off64 += s.n[k - nx].abs();
-                    offt += self.a.n[k - nx].to().abs();
-                }
-                let dt = T::at_least(offt + (d - off64).max(0.0));
-                self.a.d[k] = dt;
-                self.inv_d[k] = T::of(1.0 / dt.to());
+                o64[i] = e[i].abs() + n[i].abs();
+                ot[i] = et[i].to().abs() + nt[i].to().abs();
             }
+            for i in 1..nx {
+                o64[i] += e[i - 1].abs();
+                ot[i] += et[i - 1].to().abs();
+            }
+            if j > 0 {
+                let (ns, nts) = (&s.n[o - nx..o], &self.a.n[o - nx..o]);
+                for i in 0..nx {
+                    o64[i] += ns[i].abs();
+                    ot[i] += nts[i].to().abs();
+                }
+            }
+            let (d, dt, inv) = (
+                &s.d[o..o + nx],
+                &mut self.a.d[o..o + nx],
+                &mut self.inv_d[o..o + nx],
+            );
+            for i in 0..nx {
+                bad |= !(d[i] > 0.0);
+                let v = T::at_least(ot[i] + (d[i] - o64[i]).max(0.0));
+                dt[i] = v;
+                inv[i] = T::of(1.0 / v.to());
+            }
+        }
+        if bad {
+            let k = s.d.iter().position(|d| !(*d > 0.0)).unwrap_or(0);
+            return Err(format!(
+                "multigrid level {l}: diagonal {k} is {}, not > 0",
+                s.d[k]
+            ));
         }
         Ok(())
     }
@@ -541,6 +577,10 @@ struct MgPc<T: Real> {
     sweeps: usize,
     cycle_index: usize,
     kcycle: bool,
+    /// See [`Multigrid::lag`]; `stale` is set when the next setup must rebuild.
+    lag: Option<usize>,
+    base_iterations: Option<usize>,
+    stale: bool,
 }
 
 /// nx of a five-point matrix on an nx x ny grid numbered x fastest (row 0 = [0, 1, nx]).
@@ -709,12 +749,22 @@ fn restrict<T: Real>(nx: usize, ny: usize, cx: usize, r: &[T], bc: &mut [T]) {
 
 impl<T: Real> Preconditioner for MgPc<T> {
     fn setup(&mut self, a: &CsrMatrix) -> Result<(), String> {
+        // The finest operator is always the current matrix: CG multiplies by it.
+        // The finest operator and its smoother are always the current matrix's (CG multiplies
+        // by it; a cell that packed is smoothed with its new coefficients); a lagged hierarchy
+        // keeps only the coarse levels.
         self.map.load(a, &mut self.levels[0].a64)?;
+        self.levels[0].refresh(0)?;
+        if !self.stale {
+            return Ok(());
+        }
+        self.stale = self.lag.is_none();
+        self.base_iterations = None;
         for l in 0..self.levels.len() - 1 {
             let (fine, coarse) = self.levels.split_at_mut(l + 1);
             fine[l].a64.coarsen_into(&mut coarse[0].a64);
         }
-        for (l, lv) in self.levels.iter_mut().enumerate() {
+        for (l, lv) in self.levels.iter_mut().enumerate().skip(1) {
             lv.refresh(l)?;
         }
         let last = self.levels.last().ok_or("empty hierarchy")?;
@@ -734,6 +784,13 @@ impl<T: Real> Preconditioner for MgPc<T> {
     fn apply_operator(&self, x: &[f64], y: &mut [f64]) -> bool {
         self.levels[0].a64.product(x, y);
         true
+    }
+    fn feedback(&mut self, iterations: usize) {
+        let Some(lag) = self.lag else { return };
+        match self.base_iterations {
+            None => self.base_iterations = Some(iterations),
+            Some(base) => self.stale |= iterations > base + lag,
+        }
     }
 }
 
@@ -781,6 +838,9 @@ impl Multigrid {
             cycle_index: self.cycle_index,
             kcycle: self.kcycle,
             sweeps: self.sweeps,
+            lag: self.lag,
+            base_iterations: None,
+            stale: true,
         })
     }
 }
@@ -812,6 +872,10 @@ crate::register_closure!(
         (
             "precision",
             "\"f32\" (half the traffic) or \"f64\" (exactly linear, for BiCGStab)"
+        ),
+        (
+            "lag",
+            "rebuild the hierarchy only after a solve took this many iterations more than the first after the last rebuild (default: every step)"
         )
     ]
 );
