@@ -155,6 +155,8 @@ pub struct Simulation<'s> {
     /// Deviation from the column hydrostatic pressure (the solver's unknown; equals `p` without gravity).
     pub p_dev: Vec<f64>,
     p_h: Vec<f64>,
+    /// Face transmissibilities of the last assembly (reused for its fluxes).
+    trans: pressure::Transmissibility,
     /// The solution of the solve before the last, and the times of the last two solves: the
     /// initial guess of the next solve is their linear extrapolation in time.
     p_prev: Vec<f64>,
@@ -387,6 +389,7 @@ impl<'s> Simulation<'s> {
             p_prev: vec![0.0; n],
             solve_times: [0.0; 2],
             p_h: vec![0.0; if gravity_on { n } else { 0 }],
+            trans: pressure::Transmissibility::new(&grid),
             qx: vec![0.0; grid.xfaces()],
             qy: vec![0.0; grid.yfaces()],
             bx: vec![1.0; grid.xfaces()],
@@ -660,6 +663,7 @@ impl<'s> Simulation<'s> {
         };
         pressure::assemble(
             &inp,
+            &mut self.trans,
             &mut self.matrix,
             &mut self.rhs,
             &mut self.p_out,
@@ -725,6 +729,7 @@ impl<'s> Simulation<'s> {
         };
         pressure::face_fluxes(
             &inp,
+            &self.trans,
             &self.p_dev,
             &self.p_h,
             &mut self.p,

@@ -207,7 +207,7 @@ fn kcycle_iterations_do_not_grow_with_the_mesh() {
     }
 }
 
-/// A lagged hierarchy (`lag = 0`) built on the clean matrix still solves the packed one to the
+/// A lagged hierarchy (`lag = 1`) built on the clean matrix still solves the packed one to the
 /// tolerance (CG multiplies by the current matrix), in more iterations than a fresh hierarchy;
 /// those extra iterations make it rebuild at the next setup, after which it reproduces the fresh
 /// hierarchy's solve exactly (same levels, same arithmetic).
@@ -230,7 +230,7 @@ fn lagged_multigrid_rebuilds_when_iterations_grow() {
     };
     let (fresh_its, fresh_x) = fresh(&packed, &b);
 
-    let mut s = spec("lag = 0").build(&clean).unwrap();
+    let mut s = spec("lag = 1").build(&clean).unwrap();
     s.setup(&clean).unwrap();
     let mut x = vec![0.0; clean.n];
     let clean_its = s.solve(&clean, &b_clean, &mut x).unwrap().iterations;

@@ -55,11 +55,59 @@ pub fn hydrostatic(g: &Grid, rho: &[f64], bu: f64, p_h: &mut [f64]) {
     }
 }
 
-/// Fills the values of `a` (fixed five-point pattern), the right-hand side for the deviation p'
-/// from `p_h` (see the module docs; `p_h` is computed here when gravity is on and left untouched
-/// otherwise) and the outlet Dirichlet profile `p_out` (one per row).
+/// Face transmissibilities of one assembly, laid out like the face fluxes: `tx` on the x-faces
+/// (the harmonic-mean mobility times dy / dx inside, 2 M dy / dx of the last cell on the outlet's
+/// half-cell Dirichlet face, 0 on the inlet face, which carries a given flux) and `ty` on the
+/// y-faces (harmonic mean times dx / dy inside, 0 on the walls). Computed once per assembly and
+/// reused by [`face_fluxes`].
+#[derive(Debug, Clone, Default)]
+pub struct Transmissibility {
+    /// x-faces, `Grid::xface` order.
+    pub tx: Vec<f64>,
+    /// y-faces, `Grid::yface` order.
+    pub ty: Vec<f64>,
+}
+
+impl Transmissibility {
+    /// Zeros for the grid.
+    pub fn new(g: &Grid) -> Self {
+        Self {
+            tx: vec![0.0; g.xfaces()],
+            ty: vec![0.0; g.yfaces()],
+        }
+    }
+
+    /// Fills both from the cell mobilities, row by row (unit stride, vectorised).
+    fn compute(&mut self, g: &Grid, mob: &[f64]) {
+        let (nx, ny) = (g.nx, g.ny);
+        let (rx, ry) = (g.dy / g.dx, g.dx / g.dy);
+        for j in 0..ny {
+            let m = &mob[j * nx..(j + 1) * nx];
+            let t = &mut self.tx[j * (nx + 1)..(j + 1) * (nx + 1)];
+            t[0] = 0.0;
+            for (ti, (a, b)) in t[1..nx].iter_mut().zip(m.iter().zip(&m[1..])) {
+                *ti = harmonic(*a, *b) * rx;
+            }
+            t[nx] = m[nx - 1] * 2.0 * rx;
+        }
+        self.ty[..nx].fill(0.0);
+        self.ty[ny * nx..].fill(0.0);
+        for j in 1..ny {
+            let (md, mu) = (&mob[(j - 1) * nx..j * nx], &mob[j * nx..(j + 1) * nx]);
+            for ((t, a), b) in self.ty[j * nx..(j + 1) * nx].iter_mut().zip(md).zip(mu) {
+                *t = harmonic(*a, *b) * ry;
+            }
+        }
+    }
+}
+
+/// Fills the values of `a` (fixed five-point pattern), the transmissibilities `t`, the
+/// right-hand side for the deviation p' from `p_h` (see the module docs; `p_h` is computed here
+/// when gravity is on and left untouched otherwise) and the outlet Dirichlet profile `p_out` (one
+/// per row).
 pub fn assemble(
     inp: &PressureInputs<'_>,
+    t: &mut Transmissibility,
     a: &mut CsrMatrix,
     rhs: &mut [f64],
     p_out: &mut [f64],
@@ -67,11 +115,13 @@ pub fn assemble(
 ) {
     let g = inp.grid;
     let (nx, ny) = (g.nx, g.ny);
-    let (rx, ry) = (g.dy / g.dx, g.dx / g.dy);
-    a.vals.fill(0.0);
+    t.compute(g, inp.mob);
     match inp.source {
         Some(s) => rhs.copy_from_slice(s),
         None => rhs.fill(0.0),
+    }
+    for j in 0..ny {
+        rhs[g.cell(0, j)] += inp.inlet[j];
     }
     // Outlet hydrostatic profile: the last column's p_h.
     match inp.rho {
@@ -80,56 +130,47 @@ pub fn assemble(
             for j in 0..ny {
                 p_out[j] = p_h[g.cell(nx - 1, j)];
             }
+            // The interior x-faces' T (p_h,L - p_h,R) moves to the right-hand side (outflow
+            // T (p_k - p_L) = T (p'_k - p'_L) + T (p_h,k - p_h,L)); the outlet face's is zero
+            // since p_out is the last column's p_h, and the y-faces' by construction of p_h.
+            for j in 0..ny {
+                let (o, f) = (j * nx, j * (nx + 1));
+                for i in 1..nx {
+                    let gf = t.tx[f + i] * (p_h[o + i - 1] - p_h[o + i]);
+                    rhs[o + i - 1] -= gf;
+                    rhs[o + i] += gf;
+                }
+            }
         }
         None => p_out.fill(0.0),
     }
+    // Every entry of the pattern is written: [k - nx], [k - 1], k, [k + 1], [k + nx]. The
+    // diagonal sums the four faces in that order (absent faces hold 0: the inlet face carries a
+    // given flux, walls none; the outlet face holds the Dirichlet half-cell term).
+    let (tx, ty) = (&t.tx, &t.ty);
     for j in 0..ny {
         for i in 0..nx {
             let k = g.cell(i, j);
-            let row = a.row_ptr[k];
-            // Row layout: [k - nx], [k - 1], k, [k + 1], [k + nx].
-            let mut pos = row;
-            let mk = inp.mob[k];
-            let mut diag = 0.0;
+            let (fs, fw) = (g.yface(i, j), g.xface(i, j));
+            let (ts, tw, te, tn) = (ty[fs], tx[fw], tx[fw + 1], ty[fs + nx]);
+            let mut pos = a.row_ptr[k];
             if j > 0 {
-                let t = harmonic(mk, inp.mob[k - nx]) * ry;
-                a.vals[pos] = -t;
+                a.vals[pos] = -ts;
                 pos += 1;
-                diag += t;
-                // The y-face gravity term T (p_h,D - p_h,k - Bu rho_f dy) is zero by construction.
             }
             if i > 0 {
-                let t = harmonic(mk, inp.mob[k - 1]) * rx;
-                a.vals[pos] = -t;
+                a.vals[pos] = -tw;
                 pos += 1;
-                diag += t;
-                if inp.rho.is_some() {
-                    // Outflow T (p_k - p_L) = T (p'_k - p'_L) + T (p_h,k - p_h,L).
-                    rhs[k] -= t * (p_h[k] - p_h[k - 1]);
-                }
-            } else {
-                rhs[k] += inp.inlet[j];
             }
-            let dpos = pos;
+            a.vals[pos] = ts + tw + te + tn;
             pos += 1;
             if i + 1 < nx {
-                let t = harmonic(mk, inp.mob[k + 1]) * rx;
-                a.vals[pos] = -t;
+                a.vals[pos] = -te;
                 pos += 1;
-                diag += t;
-                if inp.rho.is_some() {
-                    rhs[k] -= t * (p_h[k] - p_h[k + 1]);
-                }
-            } else {
-                // Outlet: T (p_k - p_out) = T p'_k since p_out is this column's p_h (0 without gravity).
-                diag += mk * 2.0 * rx;
             }
             if j + 1 < ny {
-                let t = harmonic(mk, inp.mob[k + nx]) * ry;
-                a.vals[pos] = -t;
-                diag += t;
+                a.vals[pos] = -tn;
             }
-            a.vals[dpos] = diag;
         }
     }
 }
@@ -152,16 +193,19 @@ pub fn system_without_gravity(
     };
     let mut a = CsrMatrix::from_rows(&grid.five_point_rows());
     let (mut b, mut p_out) = (vec![0.0; grid.cells()], vec![0.0; grid.ny]);
-    assemble(&inp, &mut a, &mut b, &mut p_out, &mut []);
+    let mut t = Transmissibility::new(grid);
+    assemble(&inp, &mut t, &mut a, &mut b, &mut p_out, &mut []);
     (a, b)
 }
 
-/// Face fluxes from the deviation `pd` = p' and `p_h` (ignored without gravity): `qx` (x-faces,
-/// positive along +x) and `qy` (y-faces, positive up), both total volume fluxes through the face
-/// (nondimensional). Writes the full pressure into `p` and the inlet boundary pressure of every
-/// row into `p_in`.
+/// Face fluxes from the deviation `pd` = p', `p_h` (ignored without gravity) and the
+/// transmissibilities of the assembly that produced `pd`: `qx` (x-faces, positive along +x) and
+/// `qy` (y-faces, positive up), both total volume fluxes through the face (nondimensional).
+/// Writes the full pressure into `p` and the inlet boundary pressure of every row into `p_in`.
+#[allow(clippy::too_many_arguments)]
 pub fn face_fluxes(
     inp: &PressureInputs<'_>,
+    t: &Transmissibility,
     pd: &[f64],
     p_h: &[f64],
     p: &mut [f64],
@@ -171,34 +215,40 @@ pub fn face_fluxes(
 ) {
     let g = inp.grid;
     let (nx, ny) = (g.nx, g.ny);
-    let (rx, ry) = (g.dy / g.dx, g.dx / g.dy);
+    let rx = g.dy / g.dx;
     let grav = inp.rho.is_some();
-    for k in 0..g.cells() {
-        p[k] = if grav { pd[k] + p_h[k] } else { pd[k] };
+    if grav {
+        for ((p, d), h) in p.iter_mut().zip(pd).zip(p_h) {
+            *p = d + h;
+        }
+    } else {
+        p.copy_from_slice(pd);
     }
     for j in 0..ny {
-        let k0 = g.cell(0, j);
-        qx[g.xface(0, j)] = inp.inlet[j];
-        p_in[j] = p[k0] + inp.inlet[j] / (inp.mob[k0] * 2.0 * rx);
-        for i in 1..nx {
-            let k = g.cell(i, j);
-            let mut dp = pd[k - 1] - pd[k];
-            if grav {
-                dp += p_h[k - 1] - p_h[k];
+        let (o, f) = (j * nx, j * (nx + 1));
+        let (q, tx) = (&mut qx[f..f + nx + 1], &t.tx[f..f + nx + 1]);
+        q[0] = inp.inlet[j];
+        p_in[j] = p[o] + inp.inlet[j] / (inp.mob[o] * 2.0 * rx);
+        let pr = &pd[o..o + nx];
+        if grav {
+            let hr = &p_h[o..o + nx];
+            for i in 1..nx {
+                q[i] = tx[i] * ((pr[i - 1] - pr[i]) + (hr[i - 1] - hr[i]));
             }
-            qx[g.xface(i, j)] = harmonic(inp.mob[k - 1], inp.mob[k]) * rx * dp;
+        } else {
+            for i in 1..nx {
+                q[i] = tx[i] * (pr[i - 1] - pr[i]);
+            }
         }
-        let kl = g.cell(nx - 1, j);
-        qx[g.xface(nx, j)] = inp.mob[kl] * 2.0 * rx * pd[kl];
+        q[nx] = tx[nx] * pr[nx - 1];
     }
-    for i in 0..nx {
-        qy[g.yface(i, 0)] = 0.0;
-        qy[g.yface(i, ny)] = 0.0;
-    }
+    qy[..nx].fill(0.0);
+    qy[ny * nx..].fill(0.0);
     for j in 1..ny {
+        let (pdn, pup) = (&pd[(j - 1) * nx..j * nx], &pd[j * nx..(j + 1) * nx]);
+        let (q, ty) = (&mut qy[j * nx..(j + 1) * nx], &t.ty[j * nx..(j + 1) * nx]);
         for i in 0..nx {
-            let (kd, ku) = (g.cell(i, j - 1), g.cell(i, j));
-            qy[g.yface(i, j)] = harmonic(inp.mob[kd], inp.mob[ku]) * ry * (pd[kd] - pd[ku]);
+            q[i] = ty[i] * (pdn[i] - pup[i]);
         }
     }
 }

@@ -49,13 +49,13 @@ pub struct Multigrid {
     #[serde(default)]
     pub precision: Precision,
     /// Lagged hierarchy: keep the coarse levels (Galerkin operators, their smoothers, the
-    /// coarsest factor) of an earlier step's matrix, and rebuild them only after a solve took
-    /// more than `lag` iterations beyond the first solve after the last rebuild (the pressure
+    /// coarsest factor) of an earlier step's matrix, and rebuild them only after a solve took at
+    /// least `lag` iterations more than the first solve after the last rebuild (the pressure
     /// matrix changes slowly between steps). The finest level always smooths with the current
     /// matrix and CG multiplies by it, so the answer meets the tolerance either way; only the
-    /// iteration count can grow. `None` (default): rebuild at every setup.
+    /// iteration count can grow. 0 (default): rebuild at every setup.
     #[serde(default)]
-    pub lag: Option<usize>,
+    pub lag: usize,
 }
 
 /// Floating-point type of the multigrid cycle.
@@ -93,7 +93,7 @@ impl Default for Multigrid {
             cycle_index: default_cycle_index(),
             kcycle: false,
             precision: Precision::default(),
-            lag: None,
+            lag: 0,
         }
     }
 }
@@ -285,9 +285,36 @@ impl CsrMap {
         Ok(CsrMap { nx, ny })
     }
 
-    /// Reads the values of `a` (the validated pattern) into `s`, row by row in storage order;
-    /// errors if `a` is not symmetric.
+    /// Reads the values of `a` (the validated pattern) into `s`; errors if `a` is not symmetric.
+    /// Every step's setup runs it, so the symmetry test only accumulates a flag; the message
+    /// comes from `load_checked`.
     fn load(&self, a: &CsrMatrix, s: &mut Stencil) -> Result<(), String> {
+        let (nx, ny, v, rp) = (self.nx, self.ny, &a.vals, &a.row_ptr);
+        let close = |x: f64, y: f64| (x - y).abs() <= 1e-12 * x.abs().max(y.abs());
+        let mut ok = true;
+        for j in 0..ny {
+            let south = usize::from(j > 0);
+            for i in 0..nx {
+                let k = j * nx + i;
+                let p = rp[k];
+                // Row layout: [south], [west], centre, [east], [north].
+                let c = p + south + usize::from(i > 0);
+                s.d[k] = v[c];
+                s.e[k] = if i + 1 < nx { v[c + 1] } else { 0.0 };
+                s.n[k] = if j + 1 < ny { v[rp[k + 1] - 1] } else { 0.0 };
+                if j > 0 {
+                    ok &= close(v[p], s.n[k - nx]);
+                }
+                if i > 0 {
+                    ok &= close(v[p + south], s.e[k - 1]);
+                }
+            }
+        }
+        if ok { Ok(()) } else { self.load_checked(a, s) }
+    }
+
+    /// `load` that stops at the first asymmetric pair and names it.
+    fn load_checked(&self, a: &CsrMatrix, s: &mut Stencil) -> Result<(), String> {
         let (nx, ny, v) = (self.nx, self.ny, &a.vals);
         let asym = |k: usize, other: usize, x: f64, y: f64| {
             format!(
@@ -578,7 +605,7 @@ struct MgPc<T: Real> {
     cycle_index: usize,
     kcycle: bool,
     /// See [`Multigrid::lag`]; `stale` is set when the next setup must rebuild.
-    lag: Option<usize>,
+    lag: usize,
     base_iterations: Option<usize>,
     stale: bool,
 }
@@ -758,7 +785,7 @@ impl<T: Real> Preconditioner for MgPc<T> {
         if !self.stale {
             return Ok(());
         }
-        self.stale = self.lag.is_none();
+        self.stale = self.lag == 0;
         self.base_iterations = None;
         for l in 0..self.levels.len() - 1 {
             let (fine, coarse) = self.levels.split_at_mut(l + 1);
@@ -786,10 +813,12 @@ impl<T: Real> Preconditioner for MgPc<T> {
         true
     }
     fn feedback(&mut self, iterations: usize) {
-        let Some(lag) = self.lag else { return };
+        if self.lag == 0 {
+            return;
+        }
         match self.base_iterations {
             None => self.base_iterations = Some(iterations),
-            Some(base) => self.stale |= iterations > base + lag,
+            Some(base) => self.stale |= iterations >= base + self.lag,
         }
     }
 }
@@ -875,7 +904,7 @@ crate::register_closure!(
         ),
         (
             "lag",
-            "rebuild the hierarchy only after a solve took this many iterations more than the first after the last rebuild (default: every step)"
+            "keep the coarse levels until a solve takes this many iterations more than the first after their build (0: rebuild every step)"
         )
     ]
 );
@@ -957,5 +986,20 @@ mod tests {
         s.residual(&b, &x, &mut r);
         let rn = r.iter().map(|v| v * v).sum::<f64>().sqrt();
         assert!(rn < 1e-13, "{rn}");
+    }
+
+    /// An asymmetric matrix is refused by setup, naming the pair; its symmetric original is not.
+    #[test]
+    fn asymmetric_matrix_is_an_error() {
+        let g = crate::grid::Grid::new(7, 5, 0.2);
+        let mob: Vec<f64> = (0..g.cells()).map(|k| 1.0 + 0.1 * k as f64).collect();
+        let inlet = vec![g.dy; g.ny];
+        let (mut a, _) = crate::impes::pressure::system_without_gravity(&g, &mob, &inlet, None);
+        let mut pc = Multigrid::default().build(&a).unwrap();
+        pc.setup(&a).unwrap();
+        // Row 9 = (2, 1): south (2, 0) = 2, west 8, centre, east 10, north 16.
+        a.vals[a.row_ptr[9] + 1] *= 1.5;
+        let e = pc.setup(&a).unwrap_err();
+        assert!(e.contains("symmetric") && e.contains("A[8,9]"), "{e}");
     }
 }
