@@ -686,8 +686,14 @@ impl<T: Real> MgPc<T> {
         for j in 0..f.a.ny {
             let xc = &c.x[(j / 2) * cx..(j / 2) * cx + cx];
             let xr = &mut f.x[j * nx..(j + 1) * nx];
-            for (i, x) in xr.iter_mut().enumerate() {
-                *x += w * xc[i / 2];
+            // Pairs by chunks (vectorised), then an odd last column.
+            for (p, v) in xr.chunks_exact_mut(2).zip(xc) {
+                let d = w * *v;
+                p[0] += d;
+                p[1] += d;
+            }
+            if nx % 2 == 1 {
+                xr[nx - 1] += w * xc[nx / 2];
             }
         }
         for _ in 0..self.sweeps {
@@ -762,14 +768,27 @@ fn set_scaled<T: Real>(x: &mut [T], a: f64, d: &[f64]) {
     }
 }
 
-/// b_c = P^T r: the sum over each 2 x 2 aggregate.
+/// b_c = P^T r: the sum over each 2 x 2 aggregate. Pairs of cells by `chunks_exact(2)`, which
+/// vectorises (an `i / 2` index does not); an odd last column is its own aggregate.
 fn restrict<T: Real>(nx: usize, ny: usize, cx: usize, r: &[T], bc: &mut [T]) {
-    bc.fill(T::default());
-    for j in 0..ny {
-        let row = &r[j * nx..(j + 1) * nx];
-        let out = &mut bc[(j / 2) * cx..(j / 2) * cx + cx];
-        for (i, v) in row.iter().enumerate() {
-            out[i / 2] += *v;
+    let pairs = nx / 2;
+    for jc in 0..ny.div_ceil(2) {
+        let out = &mut bc[jc * cx..(jc + 1) * cx];
+        let r0 = &r[2 * jc * nx..(2 * jc + 1) * nx];
+        for (o, p) in out.iter_mut().zip(r0.chunks_exact(2)) {
+            *o = p[0] + p[1];
+        }
+        if nx % 2 == 1 {
+            out[pairs] = r0[nx - 1];
+        }
+        if 2 * jc + 1 < ny {
+            let r1 = &r[(2 * jc + 1) * nx..(2 * jc + 2) * nx];
+            for (o, p) in out.iter_mut().zip(r1.chunks_exact(2)) {
+                *o += p[0] + p[1];
+            }
+            if nx % 2 == 1 {
+                out[pairs] += r1[nx - 1];
+            }
         }
     }
 }
