@@ -542,8 +542,10 @@ impl<T: Real> Level<T> {
         let (br, inv) = (&b[o..o + nx], &self.inv_d[o..o + nx]);
         let first = (j + colour) % 2;
         if zero_start {
-            for i in (first..nx).step_by(2) {
-                x[o + i] = br[i] * inv[i];
+            // The other colour's cells get 0 (x = 0 so far), by a select over the whole row,
+            // which vectorises where a stride-2 store does not.
+            for (i, (xi, (b, d))) in x[o..o + nx].iter_mut().zip(br.iter().zip(inv)).enumerate() {
+                *xi = if (i & 1) == first { *b * *d } else { T::default() };
             }
             return;
         }
@@ -641,8 +643,8 @@ impl<T: Real> MgPc<T> {
         }
         {
             let lv = &mut self.levels[l];
-            lv.x.fill(T::default());
-            // Red then black before, black then red after: the two smoothers are adjoint, so
+            // No zeroing: the first sweep's zero start writes every cell of a row before any
+            // neighbour reads it. Red then black before, black then red after: the two smoothers are adjoint, so
             // the cycle is symmetric.
             for s in 0..self.sweeps {
                 lv.sweep(0, s == 0);
