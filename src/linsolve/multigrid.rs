@@ -580,6 +580,37 @@ impl<T: Real> Level<T> {
         }
     }
 
+    /// b_c = P^T (b - A x): the residual row by row into the row buffer, each row summed into
+    /// its aggregates at once (the residual is never stored). Cell pairs by `chunks_exact(2)`,
+    /// which vectorises (an `i / 2` index does not); an odd last column is its own aggregate.
+    fn restrict_residual(&mut self, bc: &mut [T], cx: usize) {
+        let (nx, ny) = (self.a.nx, self.a.ny);
+        let pairs = nx / 2;
+        for j in 0..ny {
+            let t = &mut self.t;
+            self.a.row_product(j, &self.x, t);
+            for (ti, bi) in t.iter_mut().zip(&self.b[j * nx..(j + 1) * nx]) {
+                *ti = *bi - *ti;
+            }
+            let out = &mut bc[(j / 2) * cx..(j / 2 + 1) * cx];
+            if j % 2 == 0 {
+                for (o, p) in out.iter_mut().zip(t.chunks_exact(2)) {
+                    *o = p[0] + p[1];
+                }
+                if nx % 2 == 1 {
+                    out[pairs] = t[nx - 1];
+                }
+            } else {
+                for (o, p) in out.iter_mut().zip(t.chunks_exact(2)) {
+                    *o += p[0] + p[1];
+                }
+                if nx % 2 == 1 {
+                    out[pairs] += t[nx - 1];
+                }
+            }
+        }
+    }
+
     /// One red-black Gauss-Seidel sweep, `first` colour first. The second colour of row j - 1
     /// only needs the first colour of rows j - 2 .. j, so both colours are done in one pass over
     /// the rows (the three rows in use stay in cache).
@@ -649,11 +680,10 @@ impl<T: Real> MgPc<T> {
             for s in 0..self.sweeps {
                 lv.sweep(0, s == 0);
             }
-            lv.a.residual(&lv.b, &lv.x, &mut lv.r);
         }
         let (fine, coarse) = self.levels.split_at_mut(l + 1);
-        let (f, c) = (&fine[l], &mut coarse[0]);
-        restrict(f.a.nx, f.a.ny, c.a.nx, &f.r, &mut c.b);
+        let (f, c) = (&mut fine[l], &mut coarse[0]);
+        f.restrict_residual(&mut c.b, c.a.nx);
         if self.kcycle && l + 2 < self.levels.len() {
             self.krylov_correction(l + 1);
             self.prolong_and_smooth(l, 1.0);
@@ -767,31 +797,6 @@ impl<T: Real> MgPc<T> {
 fn set_scaled<T: Real>(x: &mut [T], a: f64, d: &[f64]) {
     for (x, d) in x.iter_mut().zip(d) {
         *x = T::of(a * d);
-    }
-}
-
-/// b_c = P^T r: the sum over each 2 x 2 aggregate. Pairs of cells by `chunks_exact(2)`, which
-/// vectorises (an `i / 2` index does not); an odd last column is its own aggregate.
-fn restrict<T: Real>(nx: usize, ny: usize, cx: usize, r: &[T], bc: &mut [T]) {
-    let pairs = nx / 2;
-    for jc in 0..ny.div_ceil(2) {
-        let out = &mut bc[jc * cx..(jc + 1) * cx];
-        let r0 = &r[2 * jc * nx..(2 * jc + 1) * nx];
-        for (o, p) in out.iter_mut().zip(r0.chunks_exact(2)) {
-            *o = p[0] + p[1];
-        }
-        if nx % 2 == 1 {
-            out[pairs] = r0[nx - 1];
-        }
-        if 2 * jc + 1 < ny {
-            let r1 = &r[(2 * jc + 1) * nx..(2 * jc + 2) * nx];
-            for (o, p) in out.iter_mut().zip(r1.chunks_exact(2)) {
-                *o += p[0] + p[1];
-            }
-            if nx % 2 == 1 {
-                out[pairs] += r1[nx - 1];
-            }
-        }
     }
 }
 
