@@ -219,32 +219,49 @@ impl<T: Real> Stencil<T> {
 }
 
 impl Stencil<f64> {
-    /// The Galerkin operator of 2 x 2 aggregation (cells (2I, 2J) .. (2I + 1, 2J + 1)).
+    /// The Galerkin operator of 2 x 2 aggregation (cells (2I, 2J) .. (2I + 1, 2J + 1)). Inside
+    /// an aggregate a coupling enters the coarse diagonal twice (A is symmetric); across it, the
+    /// coarse east or north coupling. Row by row with cell pairs (vectorised); the storage
+    /// convention (e = 0 in the last column, n = 0 in the top row) makes the boundary
+    /// aggregates need no tests, and an odd last column is a one-cell aggregate.
     fn coarsen_into(&self, c: &mut Stencil) {
         let (nx, ny, cx) = (self.nx, self.ny, c.nx);
-        c.d.fill(0.0);
-        c.e.fill(0.0);
-        c.n.fill(0.0);
-        for j in 0..ny {
-            for i in 0..nx {
-                let k = j * nx + i;
-                let ci = (j / 2) * cx + i / 2;
-                c.d[ci] += self.d[k];
-                if i + 1 < nx {
-                    // Inside the aggregate the coupling enters the coarse diagonal twice (A is
-                    // symmetric); across it, the coarse east coupling.
-                    if i % 2 == 0 {
-                        c.d[ci] += 2.0 * self.e[k];
-                    } else {
-                        c.e[ci] += self.e[k];
-                    }
+        let pairs = nx / 2;
+        for jc in 0..c.ny {
+            let co = jc * cx;
+            let (cd, ce, cn) = (
+                &mut c.d[co..co + cx],
+                &mut c.e[co..co + cx],
+                &mut c.n[co..co + cx],
+            );
+            cd.fill(0.0);
+            ce.fill(0.0);
+            cn.fill(0.0);
+            for j in [2 * jc, 2 * jc + 1] {
+                if j >= ny {
+                    break;
                 }
-                if j + 1 < ny {
-                    if j % 2 == 0 {
-                        c.d[ci] += 2.0 * self.n[k];
-                    } else {
-                        c.n[ci] += self.n[k];
-                    }
+                let o = j * nx;
+                let (d, e, n) = (&self.d[o..o + nx], &self.e[o..o + nx], &self.n[o..o + nx]);
+                // The north coupling of the aggregate's lower row is inside it (if an upper row
+                // exists; otherwise it is the top row's zero).
+                let inner_n = if j % 2 == 0 { 2.0 } else { 0.0 };
+                let cross_n = 1.0 - 0.5 * inner_n;
+                for ((((od, oe), on), dp), (ep, np)) in cd
+                    .iter_mut()
+                    .zip(ce.iter_mut())
+                    .zip(cn.iter_mut())
+                    .zip(d.chunks_exact(2))
+                    .zip(e.chunks_exact(2).zip(n.chunks_exact(2)))
+                {
+                    *od += dp[0] + dp[1] + 2.0 * ep[0] + inner_n * (np[0] + np[1]);
+                    *oe += ep[1];
+                    *on += cross_n * (np[0] + np[1]);
+                }
+                if nx % 2 == 1 {
+                    let k = nx - 1;
+                    cd[pairs] += d[k] + inner_n * n[k];
+                    cn[pairs] += cross_n * n[k];
                 }
             }
         }
@@ -545,7 +562,11 @@ impl<T: Real> Level<T> {
             // The other colour's cells get 0 (x = 0 so far), by a select over the whole row,
             // which vectorises where a stride-2 store does not.
             for (i, (xi, (b, d))) in x[o..o + nx].iter_mut().zip(br.iter().zip(inv)).enumerate() {
-                *xi = if (i & 1) == first { *b * *d } else { T::default() };
+                *xi = if (i & 1) == first {
+                    *b * *d
+                } else {
+                    T::default()
+                };
             }
             return;
         }
@@ -943,75 +964,85 @@ mod tests {
     /// entry, and the banded Cholesky factor solves the stencil to round-off.
     #[test]
     fn galerkin_and_coarse_solve() {
-        let (nx, ny) = (7, 5);
-        let mut s = Stencil::zeros(nx, ny);
-        let mut seed = 1u64;
-        let mut rnd = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((seed >> 11) as f64) / ((1u64 << 53) as f64)
-        };
-        for k in 0..nx * ny {
-            if k % nx + 1 < nx {
-                s.e[k] = -(0.1 + rnd());
-            }
-            if k / nx + 1 < ny {
-                s.n[k] = -(0.1 + rnd());
-            }
-        }
-        for k in 0..nx * ny {
-            let mut d = 0.5 - s.e[k] - s.n[k];
-            if k % nx > 0 {
-                d -= s.e[k - 1];
-            }
-            if k >= nx {
-                d -= s.n[k - nx];
-            }
-            s.d[k] = d;
-        }
-        let dense = |s: &Stencil| {
-            let n = s.len();
-            let mut m = vec![vec![0.0; n]; n];
-            for k in 0..n {
-                m[k][k] = s.d[k];
-                if k % s.nx + 1 < s.nx {
-                    m[k][k + 1] = s.e[k];
-                    m[k + 1][k] = s.e[k];
+        // Odd and even sizes: one-cell last aggregates in x, in y, and none.
+        for (nx, ny) in [(7, 5), (8, 6), (6, 7)] {
+            let mut s = Stencil::zeros(nx, ny);
+            let mut seed = 1u64;
+            let mut rnd = || {
+                seed = seed
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                ((seed >> 11) as f64) / ((1u64 << 53) as f64)
+            };
+            for k in 0..nx * ny {
+                if k % nx + 1 < nx {
+                    s.e[k] = -(0.1 + rnd());
                 }
-                if k + s.nx < n {
-                    m[k][k + s.nx] = s.n[k];
-                    m[k + s.nx][k] = s.n[k];
+                if k / nx + 1 < ny {
+                    s.n[k] = -(0.1 + rnd());
                 }
             }
-            m
-        };
-        let (cx, cy) = (nx.div_ceil(2), ny.div_ceil(2));
-        let mut c = Stencil::zeros(cx, cy);
-        s.coarsen_into(&mut c);
-        let (a, ac) = (dense(&s), dense(&c));
-        let agg = |k: usize| (k / nx / 2) * cx + (k % nx) / 2;
-        let mut ptap = vec![vec![0.0; cx * cy]; cx * cy];
-        for i in 0..nx * ny {
-            for j in 0..nx * ny {
-                ptap[agg(i)][agg(j)] += a[i][j];
+            for k in 0..nx * ny {
+                let mut d = 0.5 - s.e[k] - s.n[k];
+                if k % nx > 0 {
+                    d -= s.e[k - 1];
+                }
+                if k >= nx {
+                    d -= s.n[k - nx];
+                }
+                s.d[k] = d;
             }
-        }
-        for i in 0..cx * cy {
-            for j in 0..cx * cy {
-                assert!((ptap[i][j] - ac[i][j]).abs() < 1e-14, "({i},{j})");
+            let dense = |s: &Stencil| {
+                let n = s.len();
+                let mut m = vec![vec![0.0; n]; n];
+                for k in 0..n {
+                    m[k][k] = s.d[k];
+                    if k % s.nx + 1 < s.nx {
+                        m[k][k + 1] = s.e[k];
+                        m[k + 1][k] = s.e[k];
+                    }
+                    if k + s.nx < n {
+                        m[k][k + s.nx] = s.n[k];
+                        m[k + s.nx][k] = s.n[k];
+                    }
+                }
+                m
+            };
+            let (cx, cy) = (nx.div_ceil(2), ny.div_ceil(2));
+            let mut c = Stencil::zeros(cx, cy);
+            s.coarsen_into(&mut c);
+            let (a, ac) = (dense(&s), dense(&c));
+            let agg = |k: usize| (k / nx / 2) * cx + (k % nx) / 2;
+            let mut ptap = vec![vec![0.0; cx * cy]; cx * cy];
+            for i in 0..nx * ny {
+                for j in 0..nx * ny {
+                    ptap[agg(i)][agg(j)] += a[i][j];
+                }
             }
+            for i in 0..cx * cy {
+                for j in 0..cx * cy {
+                    assert!((ptap[i][j] - ac[i][j]).abs() < 1e-14, "({i},{j})");
+                }
+            }
+            // The storage convention that the next coarsening relies on.
+            for k in 0..cx * cy {
+                assert!(
+                    k % cx + 1 < cx || c.e[k] == 0.0,
+                    "e[{k}] in the last column"
+                );
+                assert!(k / cx + 1 < cy || c.n[k] == 0.0, "n[{k}] in the top row");
+            }
+            // The banded factor solves the fine operator exactly (to round-off).
+            let mut ch = Banded::new(nx * ny, nx);
+            ch.factor(&s).unwrap();
+            let b: Vec<f64> = (0..nx * ny).map(|k| (k as f64).sin()).collect();
+            let mut x = vec![0.0; nx * ny];
+            ch.solve(&b, &mut x);
+            let mut r = vec![0.0; nx * ny];
+            s.residual(&b, &x, &mut r);
+            let rn = r.iter().map(|v| v * v).sum::<f64>().sqrt();
+            assert!(rn < 1e-13, "{rn}");
         }
-        // The banded factor solves the fine operator exactly (to round-off).
-        let mut ch = Banded::new(nx * ny, nx);
-        ch.factor(&s).unwrap();
-        let b: Vec<f64> = (0..nx * ny).map(|k| (k as f64).sin()).collect();
-        let mut x = vec![0.0; nx * ny];
-        ch.solve(&b, &mut x);
-        let mut r = vec![0.0; nx * ny];
-        s.residual(&b, &x, &mut r);
-        let rn = r.iter().map(|v| v * v).sum::<f64>().sqrt();
-        assert!(rn < 1e-13, "{rn}");
     }
 
     /// An asymmetric matrix is refused by setup, naming the pair; its symmetric original is not.
