@@ -307,24 +307,55 @@ impl CsrMap {
     /// comes from `load_checked`.
     fn load(&self, a: &CsrMatrix, s: &mut Stencil) -> Result<(), String> {
         let (nx, ny, v, rp) = (self.nx, self.ny, &a.vals, &a.row_ptr);
-        let close = |x: f64, y: f64| (x - y).abs() <= 1e-12 * x.abs().max(y.abs());
+        // |x - y| <= 1e-12 max(|x|, |y|), without the NaN-aware max (a NaN fails either way).
+        let close = |x: f64, y: f64| {
+            let (ax, ay) = (x.abs(), y.abs());
+            (x - y).abs() <= 1e-12 * if ax > ay { ax } else { ay }
+        };
         let mut ok = true;
         for j in 0..ny {
-            let south = usize::from(j > 0);
-            for i in 0..nx {
-                let k = j * nx + i;
+            let o = j * nx;
+            let (south, north) = (usize::from(j > 0), j + 1 < ny);
+            // Row layout: [south], [west], centre, [east], [north].
+            let cell = |s: &mut Stencil, k: usize, i: usize, ok: &mut bool| {
                 let p = rp[k];
-                // Row layout: [south], [west], centre, [east], [north].
                 let c = p + south + usize::from(i > 0);
                 s.d[k] = v[c];
                 s.e[k] = if i + 1 < nx { v[c + 1] } else { 0.0 };
-                s.n[k] = if j + 1 < ny { v[rp[k + 1] - 1] } else { 0.0 };
-                if j > 0 {
-                    ok &= close(v[p], s.n[k - nx]);
+                s.n[k] = if north { v[rp[k + 1] - 1] } else { 0.0 };
+                if south == 1 {
+                    *ok &= close(v[p], s.n[k - nx]);
                 }
                 if i > 0 {
-                    ok &= close(v[p + south], s.e[k - 1]);
+                    *ok &= close(v[p + south], s.e[k - 1]);
                 }
+            };
+            cell(s, o, 0, &mut ok);
+            if nx > 2 {
+                // Interior cells hold all of west, centre and east: fixed-size chunks of the
+                // values, no per-entry branches or bounds checks.
+                let len = 3 + south + usize::from(north);
+                let vals = &v[rp[o + 1]..rp[o + nx - 1]];
+                let (d, e, n) = (
+                    &mut s.d[o + 1..o + nx - 1],
+                    &mut s.e[o..o + nx - 1],
+                    &mut s.n[o + 1..o + nx - 1],
+                );
+                for (i, c) in vals.chunks_exact(len).enumerate() {
+                    let w = c[south];
+                    ok &= close(w, e[i]);
+                    d[i] = c[south + 1];
+                    e[i + 1] = c[south + 2];
+                    n[i] = if north { c[south + 3] } else { 0.0 };
+                }
+                if south == 1 {
+                    for (c, nb) in vals.chunks_exact(len).zip(&s.n[o - nx + 1..o - 1]) {
+                        ok &= close(c[0], *nb);
+                    }
+                }
+            }
+            if nx > 1 {
+                cell(s, o + nx - 1, nx - 1, &mut ok);
             }
         }
         if ok { Ok(()) } else { self.load_checked(a, s) }
@@ -1055,8 +1086,13 @@ mod tests {
         let mut pc = Multigrid::default().build(&a).unwrap();
         pc.setup(&a).unwrap();
         // Row 9 = (2, 1): south (2, 0) = 2, west 8, centre, east 10, north 16.
-        a.vals[a.row_ptr[9] + 1] *= 1.5;
-        let e = pc.setup(&a).unwrap_err();
-        assert!(e.contains("symmetric") && e.contains("A[8,9]"), "{e}");
+        for (entry, pair) in [(1, "A[8,9]"), (0, "A[2,9]")] {
+            let v = a.vals[a.row_ptr[9] + entry];
+            a.vals[a.row_ptr[9] + entry] *= 1.5;
+            let e = pc.setup(&a).unwrap_err();
+            assert!(e.contains("symmetric") && e.contains(pair), "{e}");
+            a.vals[a.row_ptr[9] + entry] = v;
+            pc.setup(&a).unwrap();
+        }
     }
 }
