@@ -170,6 +170,10 @@ pub trait Preconditioner: Send {
     fn apply_operator(&self, _x: &[f64], _y: &mut [f64]) -> bool {
         false
     }
+    /// ||A||_inf of the matrix of the last `setup`, if the preconditioner computed it anyway.
+    fn operator_inf_norm(&self) -> Option<f64> {
+        None
+    }
 }
 
 /// Serialisable preconditioner choice (`[linear_solver.preconditioner] type = "..."`).

@@ -54,8 +54,7 @@ fn norm(a: &[f64]) -> f64 {
 struct Stop {
     /// rtol ||b||.
     rel: f64,
-    /// An upper bound of ||A||_inf (>= ||A||_2 for a symmetric matrix): max |a_ij| times the
-    /// longest row.
+    /// ||A||_inf (>= ||A||_2 for a symmetric matrix).
     anorm: f64,
     /// ||b||_2.
     bn: f64,
@@ -466,23 +465,18 @@ impl LinearSolver for KrylovSolver {
     fn setup(&mut self, a: &CsrMatrix) -> Result<(), String> {
         let (r, t) = timed(|| self.pc.setup(a));
         self.setup_s += t;
-        // max |a_ij| times the longest row bounds ||A||_inf from above (by at most that factor,
-        // 5 for the pressure matrix) in one vectorised pass; the exact row sums, a short
-        // dependent chain per row, cost 0.2-0.3 ms per setup at 301 x 101.
-        let longest = a.row_ptr.windows(2).map(|w| w[1] - w[0]).max().unwrap_or(0);
-        let mut m = [0.0f64; 4];
-        let chunks = a.vals.chunks_exact(4);
-        let tail = chunks.remainder();
-        for c in chunks {
-            for l in 0..4 {
-                let v = c[l].abs();
-                m[l] = if v > m[l] { v } else { m[l] };
-            }
-        }
-        let amax = tail
-            .iter()
-            .fold(m[0].max(m[1]).max(m[2].max(m[3])), |x, v| x.max(v.abs()));
-        self.anorm = amax * longest as f64;
+        // The exact row sums are a short dependent chain per row (0.2-0.3 ms per setup at
+        // 301 x 101); a preconditioner holding the operator may have them already.
+        self.anorm = self.pc.operator_inf_norm().unwrap_or_else(|| {
+            (0..a.n)
+                .map(|i| {
+                    a.vals[a.row_ptr[i]..a.row_ptr[i + 1]]
+                        .iter()
+                        .map(|v| v.abs())
+                        .sum::<f64>()
+                })
+                .fold(0.0, f64::max)
+        });
         r
     }
     fn solve(&mut self, a: &CsrMatrix, b: &[f64], x: &mut [f64]) -> Result<SolveStats, String> {

@@ -501,6 +501,8 @@ struct Level<T: Real> {
     zeros: Vec<T>,
     /// Two rows of f64 off-diagonal sums for `refresh`.
     off: [Vec<f64>; 2],
+    /// ||A||_inf of `a64`, from `refresh`'s row sums.
+    inf_norm: f64,
 }
 
 impl<T: Real> Level<T> {
@@ -519,6 +521,7 @@ impl<T: Real> Level<T> {
             t: vec![z; nx],
             zeros: vec![z; nx],
             off: [vec![0.0; nx], vec![0.0; nx]],
+            inf_norm: 0.0,
         }
     }
 
@@ -535,6 +538,7 @@ impl<T: Real> Level<T> {
         }
         let [o64, ot] = &mut self.off;
         let mut bad = false;
+        let mut inf_norm = 0.0f64;
         for j in 0..ny {
             let o = j * nx;
             let (e, n, et, nt) = (
@@ -565,11 +569,14 @@ impl<T: Real> Level<T> {
             );
             for i in 0..nx {
                 bad |= !(d[i] > 0.0);
+                let row = d[i].abs() + o64[i];
+                inf_norm = if row > inf_norm { row } else { inf_norm };
                 let v = T::at_least(ot[i] + (d[i] - o64[i]).max(0.0));
                 dt[i] = v;
                 inv[i] = T::of(1.0 / v.to());
             }
         }
+        self.inf_norm = inf_norm;
         if bad {
             let k = s.d.iter().position(|d| !(*d > 0.0)).unwrap_or(0);
             return Err(format!(
@@ -890,6 +897,9 @@ impl<T: Real> Preconditioner for MgPc<T> {
         self.levels[0].a64.product(x, y);
         true
     }
+    fn operator_inf_norm(&self) -> Option<f64> {
+        Some(self.levels[0].inf_norm)
+    }
     fn feedback(&mut self, iterations: usize) {
         if self.lag == 0 {
             return;
@@ -1094,5 +1104,27 @@ mod tests {
             a.vals[a.row_ptr[9] + entry] = v;
             pc.setup(&a).unwrap();
         }
+    }
+
+    /// The infinity norm handed to the Krylov stop is the matrix's, to round-off.
+    #[test]
+    fn operator_inf_norm_is_the_matrix_norm() {
+        let g = crate::grid::Grid::new(9, 4, 0.2);
+        let mob: Vec<f64> = (0..g.cells())
+            .map(|k| 1.0 + (k as f64).sin().abs())
+            .collect();
+        let inlet = vec![g.dy; g.ny];
+        let (a, _) = crate::impes::pressure::system_without_gravity(&g, &mob, &inlet, None);
+        let mut pc = Multigrid::default().build(&a).unwrap();
+        pc.setup(&a).unwrap();
+        let exact = (0..a.n)
+            .map(|i| {
+                (a.row_ptr[i]..a.row_ptr[i + 1])
+                    .map(|p| a.vals[p].abs())
+                    .sum::<f64>()
+            })
+            .fold(0.0, f64::max);
+        let got = pc.operator_inf_norm().unwrap();
+        assert!((got - exact).abs() <= 1e-14 * exact, "{got} vs {exact}");
     }
 }
