@@ -401,20 +401,43 @@ impl CsrMap {
     }
 }
 
-/// Banded Cholesky factor (bandwidth nx, lexicographic order) of the coarsest operator.
+/// Banded Cholesky factor of the coarsest operator on an nx x ny grid, numbered along the
+/// shorter side first so that the bandwidth is min(nx, ny) (the channel grids are about 3:1, so
+/// the factor costs n min(nx, ny)^2, a ninth of x-fastest order).
 struct Banded {
     n: usize,
     bw: usize,
+    /// Band order runs along y fastest (the grid is wider than tall).
+    by_columns: bool,
+    nx: usize,
+    ny: usize,
     /// Row k holds L[k][k - bw ..= k] at l[k * (bw + 1) ..].
     l: Vec<f64>,
+    /// The right-hand side and solution in band order.
+    work: Vec<f64>,
 }
 
 impl Banded {
-    fn new(n: usize, bw: usize) -> Self {
+    fn new(nx: usize, ny: usize) -> Self {
+        let (n, by_columns) = (nx * ny, ny < nx);
+        let bw = if by_columns { ny } else { nx };
         Self {
             n,
             bw,
+            by_columns,
+            nx,
+            ny,
             l: vec![0.0; n * (bw + 1)],
+            work: vec![0.0; n],
+        }
+    }
+
+    /// Band index of grid cell k = j nx + i.
+    fn band(&self, k: usize) -> usize {
+        if self.by_columns {
+            (k % self.nx) * self.ny + k / self.nx
+        } else {
+            k
         }
     }
 
@@ -424,28 +447,32 @@ impl Banded {
     }
 
     fn factor(&mut self, s: &Stencil) -> Result<(), String> {
-        let (n, bw) = (self.n, self.bw);
+        let (n, nx) = (self.n, self.nx);
         self.l.fill(0.0);
+        // The lower band: each coupling to the west and to the south neighbour, at its band
+        // position (west is bw back in column order and 1 back in row order; south the reverse).
         for k in 0..n {
-            let d = self.at(k, k);
+            let b = self.band(k);
+            let d = self.at(b, b);
             self.l[d] = s.d[k];
-            if k >= 1 && (k % s.nx) != 0 {
-                let p = self.at(k, k - 1);
+            if k % nx != 0 {
+                let p = self.at(b, self.band(k - 1));
                 self.l[p] = s.e[k - 1];
             }
-            if k >= s.nx {
-                let p = self.at(k, k - s.nx);
-                self.l[p] = s.n[k - s.nx];
+            if k >= nx {
+                let p = self.at(b, self.band(k - nx));
+                self.l[p] = s.n[k - nx];
             }
         }
+        let bw = self.bw;
+        // Row k of L is contiguous in the band storage, so each entry is a dot product of two
+        // contiguous row pieces over columns lo .. j (lo = max(0, k - bw) also bounds row j's band).
         for k in 0..n {
             let lo = k.saturating_sub(bw);
             for j in lo..=k {
-                let jlo = j.saturating_sub(bw).max(lo);
-                let mut sum = self.l[self.at(k, j)];
-                for m in jlo..j {
-                    sum -= self.l[self.at(k, m)] * self.l[self.at(j, m)];
-                }
+                let (ak, aj) = (self.at(k, lo), self.at(j, lo));
+                let len = j - lo;
+                let sum = self.l[self.at(k, j)] - dot(&self.l[ak..ak + len], &self.l[aj..aj + len]);
                 let p = self.at(k, j);
                 if j == k {
                     if !(sum > 0.0) {
@@ -462,22 +489,32 @@ impl Banded {
         Ok(())
     }
 
-    fn solve(&self, b: &[f64], x: &mut [f64]) {
+    /// L L^T x = b (grid order): forward by rows of L, backward by rows of L too (L^T's
+    /// columns), so every inner loop runs over a contiguous piece of a row.
+    fn solve(&mut self, b: &[f64], out: &mut [f64]) {
         let (n, bw) = (self.n, self.bw);
+        let mut x = std::mem::take(&mut self.work);
+        for (k, v) in b.iter().enumerate() {
+            x[self.band(k)] = *v;
+        }
         for k in 0..n {
-            let mut s = b[k];
-            for m in k.saturating_sub(bw)..k {
-                s -= self.l[self.at(k, m)] * x[m];
-            }
-            x[k] = s / self.l[self.at(k, k)];
+            let lo = k.saturating_sub(bw);
+            let a = self.at(k, lo);
+            x[k] = (x[k] - dot(&self.l[a..a + k - lo], &x[lo..k])) / self.l[self.at(k, k)];
         }
         for k in (0..n).rev() {
-            let mut s = x[k];
-            for m in k + 1..(k + bw + 1).min(n) {
-                s -= self.l[self.at(m, k)] * x[m];
+            let xk = x[k] / self.l[self.at(k, k)];
+            x[k] = xk;
+            let lo = k.saturating_sub(bw);
+            let a = self.at(k, lo);
+            for (xm, l) in x[lo..k].iter_mut().zip(&self.l[a..a + k - lo]) {
+                *xm -= l * xk;
             }
-            x[k] = s / self.l[self.at(k, k)];
         }
+        for (k, o) in out.iter_mut().enumerate() {
+            *o = x[self.band(k)];
+        }
+        self.work = x;
     }
 }
 
@@ -944,7 +981,7 @@ impl Multigrid {
             (nx, ny) = (nx.div_ceil(2), ny.div_ceil(2));
             levels.push(Level::new(nx, ny));
         }
-        let coarse = Banded::new(nx * ny, nx);
+        let coarse = Banded::new(nx, ny);
         Box::new(MgPc {
             overcorrection: self.overcorrection,
             map,
@@ -1074,7 +1111,7 @@ mod tests {
                 assert!(k / cx + 1 < cy || c.n[k] == 0.0, "n[{k}] in the top row");
             }
             // The banded factor solves the fine operator exactly (to round-off).
-            let mut ch = Banded::new(nx * ny, nx);
+            let mut ch = Banded::new(nx, ny);
             ch.factor(&s).unwrap();
             let b: Vec<f64> = (0..nx * ny).map(|k| (k as f64).sin()).collect();
             let mut x = vec![0.0; nx * ny];
