@@ -406,9 +406,8 @@ impl CsrMap {
 /// the factor costs n min(nx, ny)^2, a ninth of x-fastest order).
 struct Banded {
     n: usize,
+    /// min(nx, ny).
     bw: usize,
-    /// Band order runs along y fastest (the grid is wider than tall).
-    by_columns: bool,
     nx: usize,
     ny: usize,
     /// Row k holds L[k][k - bw ..= k] at l[k * (bw + 1) ..].
@@ -419,22 +418,19 @@ struct Banded {
 
 impl Banded {
     fn new(nx: usize, ny: usize) -> Self {
-        let (n, by_columns) = (nx * ny, ny < nx);
-        let bw = if by_columns { ny } else { nx };
         Self {
-            n,
-            bw,
-            by_columns,
+            n: nx * ny,
+            bw: nx.min(ny),
             nx,
             ny,
-            l: vec![0.0; n * (bw + 1)],
-            work: vec![0.0; n],
+            l: vec![0.0; nx * ny * (nx.min(ny) + 1)],
+            work: vec![0.0; nx * ny],
         }
     }
 
-    /// Band index of grid cell k = j nx + i.
+    /// Band index of grid cell k = j nx + i: y fastest when the grid is wider than tall.
     fn band(&self, k: usize) -> usize {
-        if self.by_columns {
+        if self.ny < self.nx {
             (k % self.nx) * self.ny + k / self.nx
         } else {
             k
@@ -690,19 +686,13 @@ impl<T: Real> Level<T> {
             }
             let out = &mut bc[(j / 2) * cx..(j / 2 + 1) * cx];
             if j % 2 == 0 {
-                for (o, p) in out.iter_mut().zip(t.chunks_exact(2)) {
-                    *o = p[0] + p[1];
-                }
-                if nx % 2 == 1 {
-                    out[pairs] = t[nx - 1];
-                }
-            } else {
-                for (o, p) in out.iter_mut().zip(t.chunks_exact(2)) {
-                    *o += p[0] + p[1];
-                }
-                if nx % 2 == 1 {
-                    out[pairs] += t[nx - 1];
-                }
+                out.fill(T::default());
+            }
+            for (o, p) in out.iter_mut().zip(t.chunks_exact(2)) {
+                *o += p[0] + p[1];
+            }
+            if nx % 2 == 1 {
+                out[pairs] += t[nx - 1];
             }
         }
     }
@@ -771,8 +761,8 @@ impl<T: Real> MgPc<T> {
         {
             let lv = &mut self.levels[l];
             // No zeroing: the first sweep's zero start writes every cell of a row before any
-            // neighbour reads it. Red then black before, black then red after: the two smoothers are adjoint, so
-            // the cycle is symmetric.
+            // neighbour reads it. Red then black before, black then red after: the two
+            // smoothers are adjoint, so the cycle is symmetric.
             for s in 0..self.sweeps {
                 lv.sweep(0, s == 0);
             }
@@ -898,7 +888,6 @@ fn set_scaled<T: Real>(x: &mut [T], a: f64, d: &[f64]) {
 
 impl<T: Real> Preconditioner for MgPc<T> {
     fn setup(&mut self, a: &CsrMatrix) -> Result<(), String> {
-        // The finest operator is always the current matrix: CG multiplies by it.
         // The finest operator and its smoother are always the current matrix's (CG multiplies
         // by it; a cell that packed is smoothed with its new coefficients); a lagged hierarchy
         // keeps only the coarse levels.
@@ -1162,6 +1151,10 @@ mod tests {
             })
             .fold(0.0, f64::max);
         let got = pc.operator_inf_norm().unwrap();
-        assert!((got - exact).abs() <= 1e-14 * exact, "{got} vs {exact}");
+        // Five positive terms summed in another order: each sum is within 4 eps of the exact.
+        assert!(
+            (got - exact).abs() <= 8.0 * f64::EPSILON * exact,
+            "{got} vs {exact}"
+        );
     }
 }
