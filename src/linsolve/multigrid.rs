@@ -56,6 +56,11 @@ pub struct Multigrid {
     /// iteration count can grow. 0 (default): rebuild at every setup.
     #[serde(default)]
     pub lag: usize,
+    /// Pair cells along one direction only while its couplings are at least twice as strong
+    /// as the other's (the 301 x 101 paper grids: 2.8 times stronger across the channel), then
+    /// 2 x 2. false: 2 x 2 aggregation on every level.
+    #[serde(default)]
+    pub semicoarsening: bool,
 }
 
 /// Floating-point type of the multigrid cycle.
@@ -94,6 +99,7 @@ impl Default for Multigrid {
             kcycle: false,
             precision: Precision::default(),
             lag: 0,
+            semicoarsening: false,
         }
     }
 }
@@ -219,12 +225,13 @@ impl<T: Real> Stencil<T> {
 }
 
 impl Stencil<f64> {
-    /// The Galerkin operator of 2 x 2 aggregation (cells (2I, 2J) .. (2I + 1, 2J + 1)). Inside
-    /// an aggregate a coupling enters the coarse diagonal twice (A is symmetric); across it, the
-    /// coarse east or north coupling. Row by row with cell pairs (vectorised); the storage
-    /// convention (e = 0 in the last column, n = 0 in the top row) makes the boundary
-    /// aggregates need no tests, and an odd last column is a one-cell aggregate.
-    fn coarsen_into(&self, c: &mut Stencil) {
+    /// The Galerkin operator of fx x fy aggregation (fx, fy in {1, 2}: 2 x 2 cells, or pairs
+    /// along one axis where the couplings are anisotropic). Inside an aggregate a coupling
+    /// enters the coarse diagonal twice (A is symmetric); across it, the coarse east or north
+    /// coupling. Row by row with cell pairs (vectorised); the storage convention (e = 0 in the
+    /// last column, n = 0 in the top row) makes the boundary aggregates need no tests, and an
+    /// odd last column or row is a one-cell-wide aggregate.
+    fn coarsen_into(&self, c: &mut Stencil, fx: usize, fy: usize) {
         let (nx, ny, cx) = (self.nx, self.ny, c.nx);
         let pairs = nx / 2;
         for jc in 0..c.ny {
@@ -237,16 +244,27 @@ impl Stencil<f64> {
             cd.fill(0.0);
             ce.fill(0.0);
             cn.fill(0.0);
-            for j in [2 * jc, 2 * jc + 1] {
-                if j >= ny {
-                    break;
-                }
+            for j in fy * jc..(fy * jc + fy).min(ny) {
                 let o = j * nx;
                 let (d, e, n) = (&self.d[o..o + nx], &self.e[o..o + nx], &self.n[o..o + nx]);
-                // The north coupling of the aggregate's lower row is inside it (if an upper row
-                // exists; otherwise it is the top row's zero).
-                let inner_n = if j % 2 == 0 { 2.0 } else { 0.0 };
+                // The north coupling of a pair's lower row is inside the aggregate (if an upper
+                // row exists; otherwise it is the top row's zero).
+                let inner_n = if fy == 2 && j % 2 == 0 { 2.0 } else { 0.0 };
                 let cross_n = 1.0 - 0.5 * inner_n;
+                if fx == 1 {
+                    for ((((od, oe), on), d), (e, n)) in cd
+                        .iter_mut()
+                        .zip(ce.iter_mut())
+                        .zip(cn.iter_mut())
+                        .zip(d)
+                        .zip(e.iter().zip(n))
+                    {
+                        *od += d + inner_n * n;
+                        *oe += e;
+                        *on += cross_n * n;
+                    }
+                    continue;
+                }
                 for ((((od, oe), on), dp), (ep, np)) in cd
                     .iter_mut()
                     .zip(ce.iter_mut())
@@ -265,6 +283,16 @@ impl Stencil<f64> {
                 }
             }
         }
+    }
+
+    /// sum |n| / sum |e|: how much stronger the couplings across rows are than along them
+    /// (1 when both are zero).
+    fn anisotropy(&self) -> f64 {
+        let (e, n) = (
+            self.e.iter().map(|v| v.abs()).sum::<f64>(),
+            self.n.iter().map(|v| v.abs()).sum::<f64>(),
+        );
+        if e > 0.0 && n > 0.0 { n / e } else { 1.0 }
     }
 }
 
@@ -536,6 +564,9 @@ struct Level<T: Real> {
     off: [Vec<f64>; 2],
     /// ||A||_inf of `a64`, from `refresh`'s row sums.
     inf_norm: f64,
+    /// Aggregate size along x and y towards the next level (1 or 2).
+    fx: usize,
+    fy: usize,
 }
 
 impl<T: Real> Level<T> {
@@ -555,6 +586,8 @@ impl<T: Real> Level<T> {
             zeros: vec![z; nx],
             off: [vec![0.0; nx], vec![0.0; nx]],
             inf_norm: 0.0,
+            fx: 2,
+            fy: 2,
         }
     }
 
@@ -624,17 +657,42 @@ impl<T: Real> Level<T> {
     /// all of the other colour: the whole row is computed with unit stride (vectorised) and only
     /// that colour is stored. `zero_start`: x = 0 so far, the neighbours contribute nothing.
     fn colour_row(&mut self, j: usize, colour: usize, zero_start: bool) {
+        // The parity of the cells to update as a constant: the select below is then a fixed
+        // blend, not a mask computed from i for every chunk.
+        if (j + colour) % 2 == 0 {
+            self.colour_row_of::<0>(j, zero_start)
+        } else {
+            self.colour_row_of::<1>(j, zero_start)
+        }
+    }
+
+    /// [`Self::colour_row`] for the cells with i % 2 == F.
+    fn colour_row_of<const F: usize>(&mut self, j: usize, zero_start: bool) {
         let (nx, ny) = (self.a.nx, self.a.ny);
         let (a, x, b, t, z) = (&self.a, &mut self.x, &self.b, &mut self.t, &self.zeros);
         let o = j * nx;
         let (br, inv) = (&b[o..o + nx], &self.inv_d[o..o + nx]);
-        let first = (j + colour) % 2;
+        // Chunks of eight start at even i, so a lane's parity is its index's: a select over the
+        // whole row vectorises where a stride-2 store does not.
+        let tail = nx - nx % 8;
         if zero_start {
-            // The other colour's cells get 0 (x = 0 so far), by a select over the whole row,
-            // which vectorises where a stride-2 store does not.
-            for (i, (xi, (b, d))) in x[o..o + nx].iter_mut().zip(br.iter().zip(inv)).enumerate() {
-                *xi = if (i & 1) == first {
-                    *b * *d
+            // The other colour's cells get 0 (x = 0 so far).
+            let xr = &mut x[o..o + nx];
+            for (xc, (bc, dc)) in xr
+                .chunks_exact_mut(8)
+                .zip(br.chunks_exact(8).zip(inv.chunks_exact(8)))
+            {
+                for l in 0..8 {
+                    xc[l] = if l & 1 == F {
+                        bc[l] * dc[l]
+                    } else {
+                        T::default()
+                    };
+                }
+            }
+            for i in tail..nx {
+                xr[i] = if i & 1 == F {
+                    br[i] * inv[i]
                 } else {
                     T::default()
                 };
@@ -651,24 +709,42 @@ impl<T: Real> Level<T> {
         } else {
             (&z[..], &z[..])
         };
-        for i in 0..nx {
-            t[i] = br[i] - nb[i] * xb[i] - na[i] * xa[i];
-        }
         let (xr, e) = (&x[o..o + nx], &a.e[o..o + nx]);
-        if nx > 1 {
-            t[0] -= e[0] * xr[1];
-            t[nx - 1] -= e[nx - 2] * xr[nx - 2];
-            let (tm, em) = (&mut t[1..nx - 1], &e[..nx - 2]);
-            let (ec, xw, xe) = (&e[1..nx - 1], &xr[..nx - 2], &xr[2..]);
-            for i in 0..nx - 2 {
-                tm[i] -= em[i] * xw[i] + ec[i] * xe[i];
+        // One pass for the new values of the whole row (into t), then the select.
+        let vert = |i: usize| br[i] - nb[i] * xb[i] - na[i] * xa[i];
+        if nx == 1 {
+            t[0] = vert(0) * inv[0];
+        } else {
+            t[0] = (vert(0) - e[0] * xr[1]) * inv[0];
+            t[nx - 1] = (vert(nx - 1) - e[nx - 2] * xr[nx - 2]) * inv[nx - 1];
+            let m = nx - 2;
+            let (tm, bm, nbm, xbm, nam, xam, im) = (
+                &mut t[1..m + 1],
+                &br[1..m + 1],
+                &nb[1..m + 1],
+                &xb[1..m + 1],
+                &na[1..m + 1],
+                &xa[1..m + 1],
+                &inv[1..m + 1],
+            );
+            let (em, ec, xw, xe) = (&e[..m], &e[1..m + 1], &xr[..m], &xr[2..m + 2]);
+            for i in 0..m {
+                let v = bm[i] - nbm[i] * xbm[i] - nam[i] * xam[i];
+                tm[i] = (v - (em[i] * xw[i] + ec[i] * xe[i])) * im[i];
             }
         }
-        // A select over the whole row vectorises; a stride-2 store does not.
         let xr = &mut x[o..o + nx];
-        for i in 0..nx {
-            let v = t[i] * inv[i];
-            xr[i] = if (i & 1) == first { v } else { xr[i] };
+        for (xc, tc) in xr.chunks_exact_mut(8).zip(t.chunks_exact(8)) {
+            for l in 0..8 {
+                if l & 1 == F {
+                    xc[l] = tc[l];
+                }
+            }
+        }
+        for i in tail..nx {
+            if i & 1 == F {
+                xr[i] = t[i];
+            }
         }
     }
 
@@ -676,7 +752,7 @@ impl<T: Real> Level<T> {
     /// its aggregates at once (the residual is never stored). Cell pairs by `chunks_exact(2)`,
     /// which vectorises (an `i / 2` index does not); an odd last column is its own aggregate.
     fn restrict_residual(&mut self, bc: &mut [T], cx: usize) {
-        let (nx, ny) = (self.a.nx, self.a.ny);
+        let (nx, ny, fx, fy) = (self.a.nx, self.a.ny, self.fx, self.fy);
         let pairs = nx / 2;
         for j in 0..ny {
             let t = &mut self.t;
@@ -684,9 +760,15 @@ impl<T: Real> Level<T> {
             for (ti, bi) in t.iter_mut().zip(&self.b[j * nx..(j + 1) * nx]) {
                 *ti = *bi - *ti;
             }
-            let out = &mut bc[(j / 2) * cx..(j / 2 + 1) * cx];
-            if j % 2 == 0 {
+            let out = &mut bc[(j / fy) * cx..(j / fy + 1) * cx];
+            if j % fy == 0 {
                 out.fill(T::default());
+            }
+            if fx == 1 {
+                for (o, v) in out.iter_mut().zip(t.iter()) {
+                    *o += *v;
+                }
+                continue;
             }
             for (o, p) in out.iter_mut().zip(t.chunks_exact(2)) {
                 *o += p[0] + p[1];
@@ -727,6 +809,10 @@ struct MgPc<T: Real> {
     lag: usize,
     base_iterations: Option<usize>,
     stale: bool,
+    /// Whether the coarse levels exist (they are shaped by the first matrix's values).
+    shaped: bool,
+    coarsest: usize,
+    semicoarsening: bool,
 }
 
 /// nx of a five-point matrix on an nx x ny grid numbered x fastest (row 0 = [0, 1, nx]).
@@ -800,10 +886,16 @@ impl<T: Real> MgPc<T> {
         let (fine, coarse) = self.levels.split_at_mut(l + 1);
         let (f, c) = (&mut fine[l], &coarse[0]);
         let w = T::of(w);
-        let (nx, cx) = (f.a.nx, c.a.nx);
+        let (nx, cx, fy) = (f.a.nx, c.a.nx, f.fy);
         for j in 0..f.a.ny {
-            let xc = &c.x[(j / 2) * cx..(j / 2) * cx + cx];
+            let xc = &c.x[(j / fy) * cx..(j / fy) * cx + cx];
             let xr = &mut f.x[j * nx..(j + 1) * nx];
+            if f.fx == 1 {
+                for (x, v) in xr.iter_mut().zip(xc) {
+                    *x += w * *v;
+                }
+                continue;
+            }
             // Pairs by chunks (vectorised), then an odd last column.
             for (p, v) in xr.chunks_exact_mut(2).zip(xc) {
                 let d = w * *v;
@@ -898,9 +990,13 @@ impl<T: Real> Preconditioner for MgPc<T> {
         }
         self.stale = self.lag == 0;
         self.base_iterations = None;
+        if !self.shaped {
+            self.shape();
+        }
         for l in 0..self.levels.len() - 1 {
             let (fine, coarse) = self.levels.split_at_mut(l + 1);
-            fine[l].a64.coarsen_into(&mut coarse[0].a64);
+            let (fx, fy) = (fine[l].fx, fine[l].fy);
+            fine[l].a64.coarsen_into(&mut coarse[0].a64, fx, fy);
         }
         for (l, lv) in self.levels.iter_mut().enumerate().skip(1) {
             lv.refresh(l)?;
@@ -964,27 +1060,53 @@ impl PreconditionerSpec for Multigrid {
 
 impl Multigrid {
     fn hierarchy<T: Real>(&self, map: CsrMap, nx: usize, ny: usize) -> Box<dyn Preconditioner> {
-        let (mut nx, mut ny) = (nx, ny);
-        let mut levels = vec![Level::<T>::new(nx, ny)];
-        while nx * ny > self.coarsest.max(4) && (nx > 1 || ny > 1) && levels.len() < 30 {
-            (nx, ny) = (nx.div_ceil(2), ny.div_ceil(2));
-            levels.push(Level::new(nx, ny));
-        }
-        let coarse = Banded::new(nx, ny);
         Box::new(MgPc {
             overcorrection: self.overcorrection,
             map,
-            levels,
-            coarse,
-            cb: vec![0.0; nx * ny],
-            cx: vec![0.0; nx * ny],
+            levels: vec![Level::<T>::new(nx, ny)],
+            coarse: Banded::new(0, 0),
+            cb: Vec::new(),
+            cx: Vec::new(),
             cycle_index: self.cycle_index,
             kcycle: self.kcycle,
             sweeps: self.sweeps,
             lag: self.lag,
             base_iterations: None,
             stale: true,
+            shaped: false,
+            coarsest: self.coarsest,
+            semicoarsening: self.semicoarsening,
         })
+    }
+}
+
+impl<T: Real> MgPc<T> {
+    /// The coarse levels, shaped by the first matrix's anisotropy r = sum |n| / sum |e|: where
+    /// one direction couples at least twice as strongly, cells are paired along that direction
+    /// only (r halves or doubles; 2 x 2 aggregation keeps it), so the coarse grids become
+    /// near-isotropic, where point smoothing and aggregation work best.
+    fn shape(&mut self) {
+        let (mut nx, mut ny) = (self.levels[0].a.nx, self.levels[0].a.ny);
+        let mut r = self.levels[0].a64.anisotropy();
+        while nx * ny > self.coarsest.max(4) && (nx > 1 || ny > 1) && self.levels.len() < 30 {
+            let semi = self.semicoarsening;
+            let (fx, fy) = if ny == 1 || (semi && r <= 0.5 && nx > 1) {
+                (2, 1)
+            } else if nx == 1 || (semi && r >= 2.0) {
+                (1, 2)
+            } else {
+                (2, 2)
+            };
+            r *= fx as f64 / fy as f64;
+            let last = self.levels.len() - 1;
+            (self.levels[last].fx, self.levels[last].fy) = (fx, fy);
+            (nx, ny) = (nx.div_ceil(fx), ny.div_ceil(fy));
+            self.levels.push(Level::new(nx, ny));
+        }
+        self.coarse = Banded::new(nx, ny);
+        self.cb = vec![0.0; nx * ny];
+        self.cx = vec![0.0; nx * ny];
+        self.shaped = true;
     }
 }
 
@@ -1015,6 +1137,10 @@ crate::register_closure!(
         (
             "precision",
             "\"f32\" (half the traffic) or \"f64\" (exactly linear, for BiCGStab)"
+        ),
+        (
+            "semicoarsening",
+            "pair cells along the strongly coupled direction only while it is 2x stronger (true), else 2x2"
         ),
         (
             "lag",
@@ -1075,29 +1201,35 @@ mod tests {
                 }
                 m
             };
-            let (cx, cy) = (nx.div_ceil(2), ny.div_ceil(2));
-            let mut c = Stencil::zeros(cx, cy);
-            s.coarsen_into(&mut c);
-            let (a, ac) = (dense(&s), dense(&c));
-            let agg = |k: usize| (k / nx / 2) * cx + (k % nx) / 2;
-            let mut ptap = vec![vec![0.0; cx * cy]; cx * cy];
-            for i in 0..nx * ny {
-                for j in 0..nx * ny {
-                    ptap[agg(i)][agg(j)] += a[i][j];
+            // 2 x 2 aggregates and the semi-coarsening pairs along y and along x.
+            for (fx, fy) in [(2, 2), (1, 2), (2, 1)] {
+                let (cx, cy) = (nx.div_ceil(fx), ny.div_ceil(fy));
+                let mut c = Stencil::zeros(cx, cy);
+                s.coarsen_into(&mut c, fx, fy);
+                let (a, ac) = (dense(&s), dense(&c));
+                let agg = |k: usize| (k / nx / fy) * cx + (k % nx) / fx;
+                let mut ptap = vec![vec![0.0; cx * cy]; cx * cy];
+                for i in 0..nx * ny {
+                    for j in 0..nx * ny {
+                        ptap[agg(i)][agg(j)] += a[i][j];
+                    }
                 }
-            }
-            for i in 0..cx * cy {
-                for j in 0..cx * cy {
-                    assert!((ptap[i][j] - ac[i][j]).abs() < 1e-14, "({i},{j})");
+                for i in 0..cx * cy {
+                    for j in 0..cx * cy {
+                        assert!(
+                            (ptap[i][j] - ac[i][j]).abs() < 1e-14,
+                            "{fx}x{fy}: ({i},{j})"
+                        );
+                    }
                 }
-            }
-            // The storage convention that the next coarsening relies on.
-            for k in 0..cx * cy {
-                assert!(
-                    k % cx + 1 < cx || c.e[k] == 0.0,
-                    "e[{k}] in the last column"
-                );
-                assert!(k / cx + 1 < cy || c.n[k] == 0.0, "n[{k}] in the top row");
+                // The storage convention that the next coarsening relies on.
+                for k in 0..cx * cy {
+                    assert!(
+                        k % cx + 1 < cx || c.e[k] == 0.0,
+                        "e[{k}] in the last column"
+                    );
+                    assert!(k / cx + 1 < cy || c.n[k] == 0.0, "n[{k}] in the top row");
+                }
             }
             // The banded factor solves the fine operator exactly (to round-off).
             let mut ch = Banded::new(nx, ny);
