@@ -103,6 +103,70 @@ pub struct StepInfo {
     pub solve: Option<SolveStats>,
 }
 
+/// Initial guess of the pressure solve: the polynomial through the last solutions, evaluated at
+/// the new time (`numerics.guess_order` = its degree; 0 = the last solution). The pressure moves
+/// smoothly in time while fronts sweep through cells, so each degree starts an iterative solver
+/// closer (linear-neutral-standard at 301 x 101, CG + multigrid, iterations per solve: 6.72
+/// linear, 5.70 quadratic, 5.56 cubic); a direct solver ignores the guess.
+struct Guess {
+    /// Earlier solutions, newest first (`order` buffers), and the times of the current one and
+    /// of them.
+    older: Vec<Vec<f64>>,
+    times: Vec<f64>,
+    /// Solves so far (the current pressure is a solution once this is >= 1).
+    solves: usize,
+}
+
+impl Guess {
+    fn new(order: usize, n: usize) -> Self {
+        Self {
+            older: vec![vec![0.0; n]; order],
+            times: vec![0.0; order + 1],
+            solves: 0,
+        }
+    }
+
+    /// Replaces the last solution `p` (at `times[0]`) by its extrapolation to `t`, and keeps it
+    /// among the older ones.
+    fn extrapolate(&mut self, t: f64, p: &mut [f64]) {
+        let order = self.older.len();
+        if self.solves == 0 || order == 0 {
+            self.solves += 1;
+            self.times[0] = t;
+            return;
+        }
+        // Degree m: as many older solutions as exist, at distinct earlier times.
+        let mut m = (self.solves - 1).min(order);
+        while m > 0 && !(self.times[..=m].windows(2).all(|w| w[0] > w[1]) && t > self.times[0]) {
+            m -= 1;
+        }
+        // Lagrange weights of the m + 1 points at t.
+        let ts = &self.times[..=m];
+        let mut w = [0.0; 6];
+        for (k, wk) in w.iter_mut().enumerate().take(m + 1) {
+            *wk = (0..=m)
+                .filter(|&i| i != k)
+                .map(|i| (t - ts[i]) / (ts[k] - ts[i]))
+                .product();
+        }
+        // The oldest buffer is read, then receives the current solution, and becomes the newest.
+        let (last, rest) = self.older.split_last_mut().expect("order >= 1");
+        for (i, pi) in p.iter_mut().enumerate() {
+            let cur = *pi;
+            let mut v = w[0] * cur;
+            for k in 1..=m {
+                v += w[k] * if k == order { last[i] } else { rest[k - 1][i] };
+            }
+            last[i] = cur;
+            *pi = v;
+        }
+        self.older.rotate_right(1);
+        self.times.rotate_right(1);
+        self.times[0] = t;
+        self.solves += 1;
+    }
+}
+
 /// Adaptive pressure update (`numerics.pressure_tol` > 0), after Chen, Huan & Li, "An improved
 /// IMPES method for two-phase flow in porous media", Transp. Porous Media 54 (2004) 361-376, with
 /// a second-order predictor: between solves, transport uses the face fluxes extrapolated linearly
@@ -157,10 +221,8 @@ pub struct Simulation<'s> {
     p_h: Vec<f64>,
     /// Face transmissibilities of the last assembly (reused for its fluxes).
     trans: pressure::Transmissibility,
-    /// The solution of the solve before the last, and the times of the last two solves: the
-    /// initial guess of the next solve is their linear extrapolation in time.
-    p_prev: Vec<f64>,
-    solve_times: [f64; 2],
+    /// Earlier solutions, newest first, for the initial guess (see [`Guess`]).
+    guess: Guess,
     /// Cell aperture (nondimensional).
     pub w: Vec<f64>,
     /// x- and y-face apertures.
@@ -386,8 +448,7 @@ impl<'s> Simulation<'s> {
             m: vec![0.0; n],
             p: vec![0.0; n],
             p_dev: vec![0.0; n],
-            p_prev: vec![0.0; n],
-            solve_times: [0.0; 2],
+            guess: Guess::new(sc.numerics.guess_order, n),
             p_h: vec![0.0; if gravity_on { n } else { 0 }],
             trans: pressure::Transmissibility::new(&grid),
             qx: vec![0.0; grid.xfaces()],
@@ -683,22 +744,7 @@ impl<'s> Simulation<'s> {
                 solver: label(),
                 msg,
             })?;
-        // The pressure moves smoothly in time while a front sweeps through cells, so the linear
-        // extrapolation of the last two solutions starts an iterative solver several times closer
-        // than the last one alone (a direct solver ignores the guess). Runs start at t = 0, so
-        // t2 > t1 only once two solves lie behind.
-        let [t1, t2] = self.solve_times;
-        if t2 > t1 {
-            let ratio = (self.time - t2) / (t2 - t1);
-            for (p, q) in self.p_dev.iter_mut().zip(&mut self.p_prev) {
-                let cur = *p;
-                *p = cur + (cur - *q) * ratio;
-                *q = cur;
-            }
-        } else {
-            self.p_prev.copy_from_slice(&self.p_dev);
-        }
-        self.solve_times = [t2, self.time];
+        self.guess.extrapolate(self.time, &mut self.p_dev);
         let stats = self
             .solver
             .solve(&self.matrix, &self.rhs, &mut self.p_dev)
@@ -1058,5 +1104,68 @@ impl<'s> Simulation<'s> {
     pub fn packed_area_fraction(&self) -> f64 {
         let cmax = self.scene.particles.max_concentration;
         self.c.iter().filter(|&&c| c >= cmax * (1.0 - 1e-9)).count() as f64 / self.c.len() as f64
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Guess;
+
+    /// A cubic in time is extrapolated exactly (to round-off) from four solves at uneven times,
+    /// and lower degrees are used while fewer solves lie behind.
+    #[test]
+    fn guess_extrapolates_polynomials_exactly() {
+        let f = |t: f64, i: usize| 1.0 + i as f64 - 0.5 * t + 0.25 * t * t - 0.125 * t * t * t;
+        let times = [0.0, 0.3, 0.5, 1.1, 1.2, 1.7];
+        let mut g = Guess::new(3, 2);
+        let mut p = vec![0.0; 2];
+        for (s, &t) in times.iter().enumerate() {
+            let before = p.clone();
+            g.extrapolate(t, &mut p);
+            if s == 0 {
+                // Nothing solved yet: the guess is left alone.
+                assert_eq!(p, before);
+            } else if s >= 4 {
+                for (i, v) in p.iter().enumerate() {
+                    let exact = f(t, i);
+                    assert!(
+                        (v - exact).abs() < 1e-13 * exact.abs().max(1.0),
+                        "{s}: {v} {exact}"
+                    );
+                }
+            } else {
+                // Degree s - 1 < 3: not exact for the cubic, but exact for the line through the
+                // last two when s = 2.
+                if s == 2 {
+                    let (t0, t1) = (times[0], times[1]);
+                    let lin = |i| f(t1, i) + (f(t1, i) - f(t0, i)) * (t - t1) / (t1 - t0);
+                    assert!((p[0] - lin(0)).abs() < 1e-14 && (p[1] - lin(1)).abs() < 1e-14);
+                }
+            }
+            // The "solve": the exact solution at t.
+            for (i, v) in p.iter_mut().enumerate() {
+                *v = f(t, i);
+            }
+        }
+    }
+
+    /// Degree 0 keeps the last solution; a repeated time lowers the degree instead of dividing
+    /// by zero.
+    #[test]
+    fn guess_degree_zero_and_repeated_times() {
+        let mut g = Guess::new(0, 1);
+        let mut p = vec![3.0];
+        g.extrapolate(0.0, &mut p);
+        g.extrapolate(1.0, &mut p);
+        assert_eq!(p, [3.0]);
+        let mut g = Guess::new(2, 1);
+        let mut p = vec![1.0];
+        g.extrapolate(0.0, &mut p);
+        p[0] = 2.0;
+        g.extrapolate(1.0, &mut p);
+        // A second solve at t = 1: the points (0, 1) and (1, 2) give the guess 2 at t = 1.
+        p[0] = 2.0;
+        g.extrapolate(1.0, &mut p);
+        assert!(p[0].is_finite() && (p[0] - 2.0).abs() < 1e-15, "{}", p[0]);
     }
 }

@@ -185,6 +185,15 @@ pub struct Numerics {
     /// the predictor would otherwise chase. See `impes::PressureLag`.
     #[serde(default)]
     pub pressure_tol: f64,
+    /// Initial guess of each pressure solve: the polynomial of this degree (0 to 5) through the
+    /// last solutions, evaluated at the new time (0 = the last solution). Changes only the
+    /// iterations of an iterative solver, which converges to its tolerance from any guess.
+    #[serde(default = "d_guess_order")]
+    pub guess_order: usize,
+}
+
+fn d_guess_order() -> usize {
+    3
 }
 
 impl Default for Numerics {
@@ -197,6 +206,7 @@ impl Default for Numerics {
             velocity_scale: None,
             max_steps: d_max_steps(),
             pressure_tol: 0.0,
+            guess_order: d_guess_order(),
         }
     }
 }
@@ -544,6 +554,13 @@ impl Scene {
         }
         in_range("numerics.gravity", n.gravity, 0.0, 1e3)?;
         in_range("numerics.pressure_tol", n.pressure_tol, 0.0, 1.0)?;
+        if n.guess_order > 5 {
+            return Err(ParamError::new(
+                "numerics.guess_order",
+                format!("expected an integer in 0..=5, got {}", n.guess_order),
+            )
+            .into());
+        }
         if let Some(t) = n.end_time {
             positive("numerics.end_time", t)?;
         }
