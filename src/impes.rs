@@ -149,16 +149,20 @@ impl Guess {
                 .map(|i| (t - ts[i]) / (ts[k] - ts[i]))
                 .product();
         }
-        // The oldest buffer is read, then receives the current solution, and becomes the newest.
+        // The oldest buffer is read, then receives the current solution, and becomes the newest
+        // (its weight is 0 while it holds no solution yet). One pass per buffer: these vectorise.
         let (last, rest) = self.older.split_last_mut().expect("order >= 1");
-        for (i, pi) in p.iter_mut().enumerate() {
+        let wl = if m == order { w[order] } else { 0.0 };
+        for (pi, li) in p.iter_mut().zip(last.iter_mut()) {
             let cur = *pi;
-            let mut v = w[0] * cur;
-            for k in 1..=m {
-                v += w[k] * if k == order { last[i] } else { rest[k - 1][i] };
+            *pi = w[0] * cur + wl * *li;
+            *li = cur;
+        }
+        for (k, older) in rest.iter().enumerate().take(m.min(order - 1)) {
+            let wk = w[k + 1];
+            for (pi, o) in p.iter_mut().zip(older) {
+                *pi += wk * o;
             }
-            last[i] = cur;
-            *pi = v;
         }
         self.older.rotate_right(1);
         self.times.rotate_right(1);
