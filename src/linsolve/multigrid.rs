@@ -134,6 +134,15 @@ trait Real:
     fn to(self) -> f64;
     /// A value of this type >= v (v >= 0), at most two units in the last place above it.
     fn at_least(v: f64) -> Self;
+    /// ev[m] = inp[2 m], od[m] = inp[2 m + 1] for a leading part of the pairs, returning how
+    /// many were done (the caller does the rest); 0 without a vector path.
+    fn deinterleave(_inp: &[Self], _ev: &mut [Self], _od: &mut [Self]) -> usize {
+        0
+    }
+    /// The inverse: out[2 m] = ev[m], out[2 m + 1] = od[m].
+    fn interleave(_ev: &[Self], _od: &[Self], _out: &mut [Self]) -> usize {
+        0
+    }
 }
 impl Real for f64 {
     fn of(v: f64) -> Self {
@@ -157,6 +166,56 @@ impl Real for f32 {
         // Rounding to nearest loses at most 2^-24 relative, less than the 2^-23 added first;
         // unlike a compare and next_up, this vectorises.
         (v * (1.0 + f64::from(f32::EPSILON))) as f32
+    }
+    // LLVM leaves stride-2 loops scalar; with AVX2 (enabled by .cargo/config.toml) eight pairs
+    // are split by two shuffles and a lane permute.
+    #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+    fn deinterleave(inp: &[f32], ev: &mut [f32], od: &mut [f32]) -> usize {
+        use std::arch::x86_64::*;
+        let n = ev.len().min(od.len()).min(inp.len() / 2) / 8 * 8;
+        for k in (0..n).step_by(8) {
+            // SAFETY: k + 8 <= n <= ev.len(), od.len() and 2 k + 16 <= 2 n <= inp.len(), so
+            // every access is in bounds (unaligned loads and stores); AVX2 is a compile-time
+            // target feature here.
+            unsafe {
+                let a = _mm256_loadu_ps(inp.as_ptr().add(2 * k));
+                let b = _mm256_loadu_ps(inp.as_ptr().add(2 * k + 8));
+                // Per 128-bit lane [a0 a2 b0 b2], then the 64-bit pieces reordered 0, 2, 1, 3.
+                let e = _mm256_shuffle_ps::<0b10_00_10_00>(a, b);
+                let o = _mm256_shuffle_ps::<0b11_01_11_01>(a, b);
+                let e =
+                    _mm256_castpd_ps(_mm256_permute4x64_pd::<0b11_01_10_00>(_mm256_castps_pd(e)));
+                let o =
+                    _mm256_castpd_ps(_mm256_permute4x64_pd::<0b11_01_10_00>(_mm256_castps_pd(o)));
+                _mm256_storeu_ps(ev.as_mut_ptr().add(k), e);
+                _mm256_storeu_ps(od.as_mut_ptr().add(k), o);
+            }
+        }
+        n
+    }
+    #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+    fn interleave(ev: &[f32], od: &[f32], out: &mut [f32]) -> usize {
+        use std::arch::x86_64::*;
+        let n = ev.len().min(od.len()).min(out.len() / 2) / 8 * 8;
+        for k in (0..n).step_by(8) {
+            // SAFETY: as in `deinterleave`, every access is in bounds.
+            unsafe {
+                let e = _mm256_loadu_ps(ev.as_ptr().add(k));
+                let o = _mm256_loadu_ps(od.as_ptr().add(k));
+                // [e0 o0 e1 o1 | e4 o4 e5 o5] and [e2 o2 e3 o3 | e6 o6 e7 o7], then the lanes.
+                let lo = _mm256_unpacklo_ps(e, o);
+                let hi = _mm256_unpackhi_ps(e, o);
+                _mm256_storeu_ps(
+                    out.as_mut_ptr().add(2 * k),
+                    _mm256_permute2f128_ps::<0x20>(lo, hi),
+                );
+                _mm256_storeu_ps(
+                    out.as_mut_ptr().add(2 * k + 8),
+                    _mm256_permute2f128_ps::<0x31>(lo, hi),
+                );
+            }
+        }
+        n
     }
 }
 
@@ -212,6 +271,7 @@ impl<T: Real> Stencil<T> {
     }
 
     /// r = b - A x.
+    #[cfg(test)]
     fn residual(&self, b: &[T], x: &[T], r: &mut [T]) {
         let nx = self.nx;
         for j in 0..self.ny {
@@ -542,24 +602,155 @@ impl Banded {
     }
 }
 
+/// A grid vector of one level in red-black split storage: the cells of colour c ((i + j) % 2 ==
+/// c) of row j, in order of i, at `v[c][base + j * stride + m]`, natural i = 2 m + (j + c) % 2.
+/// Rows hold h = ceil(nx / 2) cells; with odd nx the colour on odd i has h - 1 and a zero pad.
+/// A smoothing step then touches only the cells it updates, with unit stride. Vectors read as
+/// neighbours (`padded`) carry a zero before and after each row and a zero row below and above,
+/// so that the walls need no tests: their couplings are zero.
+#[derive(Clone)]
+struct Split<T> {
+    v: [Vec<T>; 2],
+    stride: usize,
+    base: usize,
+    nx: usize,
+    ny: usize,
+}
+
+impl<T: Real> Split<T> {
+    fn new(nx: usize, ny: usize, padded: bool) -> Self {
+        let h = nx.div_ceil(2);
+        let (stride, base, rows) = if padded {
+            (h + 2, h + 3, ny + 2)
+        } else {
+            (h, 0, ny)
+        };
+        let z = vec![T::default(); stride * rows];
+        Self {
+            v: [z.clone(), z],
+            stride,
+            base,
+            nx,
+            ny,
+        }
+    }
+
+    fn h(&self) -> usize {
+        self.nx.div_ceil(2)
+    }
+
+    /// Offset of row j's first cell.
+    fn at(&self, j: usize) -> usize {
+        self.base + j * self.stride
+    }
+
+    /// Row j in natural order (interleaving the cells on even i, colour j % 2, with those on
+    /// odd i).
+    fn get_row(&self, j: usize, out: &mut [T]) {
+        let (o, h, nx) = (self.at(j), self.h(), self.nx);
+        let (ev, od) = (&self.v[j % 2][o..o + h], &self.v[1 - j % 2][o..o + h]);
+        let pairs = nx / 2;
+        for m in T::interleave(&ev[..pairs], &od[..pairs], &mut out[..2 * pairs])..pairs {
+            out[2 * m] = ev[m];
+            out[2 * m + 1] = od[m];
+        }
+        if nx % 2 == 1 {
+            out[nx - 1] = ev[h - 1];
+        }
+    }
+
+    /// Sets row j from natural order (the pad, if any, stays zero).
+    fn set_row(&mut self, j: usize, inp: &[T]) {
+        let (o, h, nx) = (self.at(j), self.h(), self.nx);
+        let [v0, v1] = &mut self.v;
+        let (ev, od) = if j % 2 == 0 { (v0, v1) } else { (v1, v0) };
+        let (ev, od) = (&mut ev[o..o + h], &mut od[o..o + h]);
+        let pairs = nx / 2;
+        let done = T::deinterleave(&inp[..2 * pairs], &mut ev[..pairs], &mut od[..pairs]);
+        for m in done..pairs {
+            ev[m] = inp[2 * m];
+            od[m] = inp[2 * m + 1];
+        }
+        if nx % 2 == 1 {
+            ev[h - 1] = inp[nx - 1];
+        }
+    }
+
+    /// The whole vector in natural order in f64 (`row`: a buffer of nx).
+    fn get(&self, out: &mut [f64], row: &mut [T]) {
+        let nx = self.nx;
+        for j in 0..self.ny {
+            self.get_row(j, row);
+            for (o, v) in out[j * nx..(j + 1) * nx].iter_mut().zip(row.iter()) {
+                *o = v.to();
+            }
+        }
+    }
+
+    /// Sets the whole vector from f64 natural order, applying `f` (`row`: a buffer of nx).
+    fn set(&mut self, inp: &[f64], f: impl Fn(f64) -> f64, row: &mut [T]) {
+        let nx = self.nx;
+        for j in 0..self.ny {
+            for (r, v) in row.iter_mut().zip(&inp[j * nx..(j + 1) * nx]) {
+                *r = T::of(f(*v));
+            }
+            self.set_row(j, row);
+        }
+    }
+
+    fn fill_zero(&mut self) {
+        for v in &mut self.v {
+            v.fill(T::default());
+        }
+    }
+}
+
+/// One level's operator in split storage (unpadded rows): for each cell its diagonal, inverse
+/// diagonal and the couplings to its west, east, south and north neighbours (zero at walls and
+/// in pads).
+struct SplitStencil<T> {
+    d: Split<T>,
+    inv: Split<T>,
+    w: Split<T>,
+    e: Split<T>,
+    s: Split<T>,
+    n: Split<T>,
+}
+
+impl<T: Real> SplitStencil<T> {
+    fn new(nx: usize, ny: usize) -> Self {
+        let z = Split::new(nx, ny, false);
+        Self {
+            d: z.clone(),
+            inv: z.clone(),
+            w: z.clone(),
+            e: z.clone(),
+            s: z.clone(),
+            n: z,
+        }
+    }
+}
+
 struct Level<T: Real> {
     /// The operator in f64: the Galerkin sums are formed from it (its rows sum to zero inside
     /// the channel, so they cancel), and on the finest level it is the matrix itself.
     a64: Stencil,
-    /// Its copy in the cycle's precision (f32: half the bytes of the f64 one).
-    a: Stencil<T>,
-    inv_d: Vec<T>,
-    x: Vec<T>,
-    b: Vec<T>,
-    r: Vec<T>,
-    /// The W-cycle's running coarse solution; the K-cycle's right-hand side.
-    acc: Vec<T>,
-    /// The K-cycle's f64 work vectors (empty without it): d1, A d1, d2, A d2, and the
-    /// right-hand side, then the residual r1.
+    /// Its copy in the cycle's precision (f32: half the bytes of the f64 one) in split storage,
+    /// which the cycle streams through.
+    sa: SplitStencil<T>,
+    x: Split<T>,
+    b: Split<T>,
+    r: Split<T>,
+    /// The W-cycle's running coarse solution.
+    acc: Split<T>,
+    /// The K-cycle's f64 work vectors in natural order (empty without it): d1, A d1, d2, A d2,
+    /// and the right-hand side, then the residual r1.
     kc: [Vec<f64>; 5],
-    /// One grid row of partial sums, and one of zeros (the neighbours beyond a wall).
+    /// Two half rows of residual, one natural row, and `refresh`'s rows of the rounded
+    /// operator (east, north, south, west, diagonal, inverse diagonal).
+    rh: [Vec<T>; 2],
     t: Vec<T>,
-    zeros: Vec<T>,
+    rows: [Vec<T>; 6],
     /// Two rows of f64 off-diagonal sums for `refresh`.
     off: [Vec<f64>; 2],
     /// ||A||_inf of `a64`, from `refresh`'s row sums.
@@ -571,19 +762,19 @@ struct Level<T: Real> {
 
 impl<T: Real> Level<T> {
     fn new(nx: usize, ny: usize) -> Self {
-        let len = nx * ny;
         let z = T::default();
+        let h = nx.div_ceil(2);
         Self {
             a64: Stencil::zeros(nx, ny),
-            a: Stencil::zeros(nx, ny),
-            inv_d: vec![z; len],
-            x: vec![z; len],
-            b: vec![z; len],
-            r: vec![z; len],
-            acc: vec![z; len],
+            sa: SplitStencil::new(nx, ny),
+            x: Split::new(nx, ny, true),
+            b: Split::new(nx, ny, false),
+            r: Split::new(nx, ny, false),
+            acc: Split::new(nx, ny, true),
             kc: Default::default(),
+            rh: [vec![z; h], vec![z; h]],
             t: vec![z; nx],
-            zeros: vec![z; nx],
+            rows: std::array::from_fn(|_| vec![z; nx]),
             off: [vec![0.0; nx], vec![0.0; nx]],
             inf_norm: 0.0,
             fx: 2,
@@ -598,41 +789,46 @@ impl<T: Real> Level<T> {
     /// row and branch-free, so it vectorises (it runs at every setup on the finest level).
     fn refresh(&mut self, l: usize) -> Result<(), String> {
         let (nx, ny, s) = (self.a64.nx, self.a64.ny, &self.a64);
-        for k in 0..s.len() {
-            self.a.e[k] = T::of(s.e[k]);
-            self.a.n[k] = T::of(s.n[k]);
-        }
         let [o64, ot] = &mut self.off;
+        // Slices of the row length: the loops below then carry no bounds checks and vectorise.
+        let (o64, ot) = (&mut o64[..nx], &mut ot[..nx]);
+        let [et, nt, st, wt, dt, inv] = &mut self.rows;
+        let (et, nt, st, wt, dt, inv) = (
+            &mut et[..nx],
+            &mut nt[..nx],
+            &mut st[..nx],
+            &mut wt[..nx],
+            &mut dt[..nx],
+            &mut inv[..nx],
+        );
         let mut bad = false;
         let mut inf_norm = 0.0f64;
         for j in 0..ny {
             let o = j * nx;
-            let (e, n, et, nt) = (
-                &s.e[o..o + nx],
-                &s.n[o..o + nx],
-                &self.a.e[o..o + nx],
-                &self.a.n[o..o + nx],
-            );
+            let (e, n) = (&s.e[o..o + nx], &s.n[o..o + nx]);
             for i in 0..nx {
+                et[i] = T::of(e[i]);
+                nt[i] = T::of(n[i]);
                 o64[i] = e[i].abs() + n[i].abs();
                 ot[i] = et[i].to().abs() + nt[i].to().abs();
             }
+            wt[0] = T::default();
             for i in 1..nx {
+                wt[i] = et[i - 1];
                 o64[i] += e[i - 1].abs();
                 ot[i] += et[i - 1].to().abs();
             }
             if j > 0 {
-                let (ns, nts) = (&s.n[o - nx..o], &self.a.n[o - nx..o]);
+                let ns = &s.n[o - nx..o];
                 for i in 0..nx {
+                    st[i] = T::of(ns[i]);
                     o64[i] += ns[i].abs();
-                    ot[i] += nts[i].to().abs();
+                    ot[i] += st[i].to().abs();
                 }
+            } else {
+                st.fill(T::default());
             }
-            let (d, dt, inv) = (
-                &s.d[o..o + nx],
-                &mut self.a.d[o..o + nx],
-                &mut self.inv_d[o..o + nx],
-            );
+            let d = &s.d[o..o + nx];
             for i in 0..nx {
                 bad |= !(d[i] > 0.0);
                 let row = d[i].abs() + o64[i];
@@ -640,6 +836,17 @@ impl<T: Real> Level<T> {
                 let v = T::at_least(ot[i] + (d[i] - o64[i]).max(0.0));
                 dt[i] = v;
                 inv[i] = T::of(1.0 / v.to());
+            }
+            let sa = &mut self.sa;
+            for (to, from) in [
+                (&mut sa.e, &*et),
+                (&mut sa.n, &*nt),
+                (&mut sa.s, &*st),
+                (&mut sa.w, &*wt),
+                (&mut sa.d, &*dt),
+                (&mut sa.inv, &*inv),
+            ] {
+                to.set_row(j, from);
             }
         }
         self.inf_norm = inf_norm;
@@ -653,137 +860,107 @@ impl<T: Real> Level<T> {
         Ok(())
     }
 
-    /// Updates the cells of one colour ((i + j) % 2 == colour) of row j from their neighbours,
-    /// all of the other colour: the whole row is computed with unit stride (vectorised) and only
-    /// that colour is stored. `zero_start`: x = 0 so far, the neighbours contribute nothing.
-    fn colour_row(&mut self, j: usize, colour: usize, zero_start: bool) {
-        // The parity of the cells to update as a constant: the select below is then a fixed
-        // blend, not a mask computed from i for every chunk.
-        if (j + colour) % 2 == 0 {
-            self.colour_row_of::<0>(j, zero_start)
-        } else {
-            self.colour_row_of::<1>(j, zero_start)
-        }
-    }
-
-    /// [`Self::colour_row`] for the cells with i % 2 == F.
-    fn colour_row_of<const F: usize>(&mut self, j: usize, zero_start: bool) {
-        let (nx, ny) = (self.a.nx, self.a.ny);
-        let (a, x, b, t, z) = (&self.a, &mut self.x, &self.b, &mut self.t, &self.zeros);
-        let o = j * nx;
-        let (br, inv) = (&b[o..o + nx], &self.inv_d[o..o + nx]);
-        // Chunks of eight start at even i, so a lane's parity is its index's: a select over the
-        // whole row vectorises where a stride-2 store does not.
-        let tail = nx - nx % 8;
+    /// Updates the cells of colour c of row j from their neighbours, all of the other colour.
+    /// `zero_start`: x = 0 so far, the neighbours contribute nothing.
+    fn colour_row(&mut self, j: usize, c: usize, zero_start: bool) {
+        let (h, sa) = (self.x.h(), &self.sa);
+        let k = j * h;
+        let (b, inv) = (&self.b.v[c][k..k + h], &sa.inv.v[c][k..k + h]);
+        let o = self.x.at(j);
+        let [x0, x1] = &mut self.x.v;
+        let (xc, xo) = if c == 0 { (x0, &*x1) } else { (x1, &*x0) };
+        let out = &mut xc[o..o + h];
         if zero_start {
-            // The other colour's cells get 0 (x = 0 so far).
-            let xr = &mut x[o..o + nx];
-            for (xc, (bc, dc)) in xr
-                .chunks_exact_mut(8)
-                .zip(br.chunks_exact(8).zip(inv.chunks_exact(8)))
-            {
-                for l in 0..8 {
-                    xc[l] = if l & 1 == F {
-                        bc[l] * dc[l]
-                    } else {
-                        T::default()
-                    };
-                }
-            }
-            for i in tail..nx {
-                xr[i] = if i & 1 == F {
-                    br[i] * inv[i]
-                } else {
-                    T::default()
-                };
+            for ((x, b), d) in out.iter_mut().zip(b).zip(inv) {
+                *x = *b * *d;
             }
             return;
         }
-        let (xb, nb) = if j > 0 {
-            (&x[o - nx..o], &a.n[o - nx..o])
-        } else {
-            (&z[..], &z[..])
-        };
-        let (xa, na) = if j + 1 < ny {
-            (&x[o + nx..o + 2 * nx], &a.n[o..o + nx])
-        } else {
-            (&z[..], &z[..])
-        };
-        let (xr, e) = (&x[o..o + nx], &a.e[o..o + nx]);
-        // One pass for the new values of the whole row (into t), then the select.
-        let vert = |i: usize| br[i] - nb[i] * xb[i] - na[i] * xa[i];
-        if nx == 1 {
-            t[0] = vert(0) * inv[0];
-        } else {
-            t[0] = (vert(0) - e[0] * xr[1]) * inv[0];
-            t[nx - 1] = (vert(nx - 1) - e[nx - 2] * xr[nx - 2]) * inv[nx - 1];
-            let m = nx - 2;
-            let (tm, bm, nbm, xbm, nam, xam, im) = (
-                &mut t[1..m + 1],
-                &br[1..m + 1],
-                &nb[1..m + 1],
-                &xb[1..m + 1],
-                &na[1..m + 1],
-                &xa[1..m + 1],
-                &inv[1..m + 1],
-            );
-            let (em, ec, xw, xe) = (&e[..m], &e[1..m + 1], &xr[..m], &xr[2..m + 2]);
-            for i in 0..m {
-                let v = bm[i] - nbm[i] * xbm[i] - nam[i] * xam[i];
-                tm[i] = (v - (em[i] * xw[i] + ec[i] * xe[i])) * im[i];
-            }
-        }
-        let xr = &mut x[o..o + nx];
-        for (xc, tc) in xr.chunks_exact_mut(8).zip(t.chunks_exact(8)) {
-            for l in 0..8 {
-                if l & 1 == F {
-                    xc[l] = tc[l];
-                }
-            }
-        }
-        for i in tail..nx {
-            if i & 1 == F {
-                xr[i] = t[i];
-            }
+        // The west neighbour of cell m is the other colour's m - 1 on rows whose colour-c cells
+        // sit on even i, m otherwise; the east one m or m + 1 (the pads hold the walls' zeros).
+        let off = (j + c) % 2;
+        let st = self.x.stride;
+        let (xb, xa) = (&xo[o - st..o - st + h], &xo[o + st..o + st + h]);
+        let (xw, xe) = (&xo[o + off - 1..o + off - 1 + h], &xo[o + off..o + off + h]);
+        let (s, n, w, e) = (
+            &sa.s.v[c][k..k + h],
+            &sa.n.v[c][k..k + h],
+            &sa.w.v[c][k..k + h],
+            &sa.e.v[c][k..k + h],
+        );
+        for m in 0..h {
+            let t = b[m] - s[m] * xb[m] - n[m] * xa[m];
+            out[m] = (t - (w[m] * xw[m] + e[m] * xe[m])) * inv[m];
         }
     }
 
-    /// b_c = P^T (b - A x): the residual row by row into the row buffer, each row summed into
-    /// its aggregates at once (the residual is never stored). Cell pairs by `chunks_exact(2)`,
-    /// which vectorises (an `i / 2` index does not); an odd last column is its own aggregate.
-    fn restrict_residual(&mut self, bc: &mut [T], cx: usize) {
-        let (nx, ny, fx, fy) = (self.a.nx, self.a.ny, self.fx, self.fy);
-        let pairs = nx / 2;
+    /// The residual b - A x of colour c of row j, for b and x in this level's layout.
+    fn residual_row(&self, j: usize, c: usize, x: &Split<T>, b: &Split<T>, out: &mut [T]) {
+        let (h, sa) = (x.h(), &self.sa);
+        let k = j * h;
+        let o = x.at(j);
+        let (xc, xo) = (&x.v[c][o..o + h], &x.v[1 - c]);
+        let off = (j + c) % 2;
+        let st = x.stride;
+        let (xb, xa) = (&xo[o - st..o - st + h], &xo[o + st..o + st + h]);
+        let (xw, xe) = (&xo[o + off - 1..o + off - 1 + h], &xo[o + off..o + off + h]);
+        let (bb, d, s, n, w, e) = (
+            &b.v[c][k..k + h],
+            &sa.d.v[c][k..k + h],
+            &sa.s.v[c][k..k + h],
+            &sa.n.v[c][k..k + h],
+            &sa.w.v[c][k..k + h],
+            &sa.e.v[c][k..k + h],
+        );
+        for m in 0..h {
+            let ax = d[m] * xc[m] + w[m] * xw[m] + e[m] * xe[m] + s[m] * xb[m] + n[m] * xa[m];
+            out[m] = bb[m] - ax;
+        }
+    }
+
+    /// b_c = P^T (b - A x) into the coarse level: the residual of each fine row (never
+    /// stored) summed into its aggregates. With 2 x 2 (or 2 x 1) aggregates, aggregate I of a
+    /// row is cell I of each colour; with 1 x 2 the row is interleaved first.
+    fn restrict_residual(&mut self, c: &mut Level<T>) {
+        let (ny, fx, fy) = (self.x.ny, self.fx, self.fy);
+        let mut rh = std::mem::take(&mut self.rh);
+        let tc = &mut c.t;
         for j in 0..ny {
-            let t = &mut self.t;
-            self.a.row_product(j, &self.x, t);
-            for (ti, bi) in t.iter_mut().zip(&self.b[j * nx..(j + 1) * nx]) {
-                *ti = *bi - *ti;
+            for (col, r) in rh.iter_mut().enumerate() {
+                self.residual_row(j, col, &self.x, &self.b, r);
             }
-            let out = &mut bc[(j / fy) * cx..(j / fy + 1) * cx];
-            if j % fy == 0 {
-                out.fill(T::default());
+            let first = j % fy == 0;
+            if first {
+                tc.fill(T::default());
             }
-            if fx == 1 {
-                for (o, v) in out.iter_mut().zip(t.iter()) {
-                    *o += *v;
+            if fx == 2 {
+                for (o, (r0, r1)) in tc.iter_mut().zip(rh[0].iter().zip(&rh[1])) {
+                    *o += *r0 + *r1;
                 }
-                continue;
+            } else {
+                // Natural order: the cells on even i are colour j % 2.
+                let (ev, od) = (&rh[j % 2], &rh[1 - j % 2]);
+                for (p, (e, d)) in tc.chunks_exact_mut(2).zip(ev.iter().zip(od)) {
+                    p[0] += *e;
+                    p[1] += *d;
+                }
+                if tc.len() % 2 == 1 {
+                    let l = tc.len() - 1;
+                    tc[l] += ev[ev.len() - 1];
+                }
             }
-            for (o, p) in out.iter_mut().zip(t.chunks_exact(2)) {
-                *o += p[0] + p[1];
-            }
-            if nx % 2 == 1 {
-                out[pairs] += t[nx - 1];
+            if j % fy == fy - 1 || j == ny - 1 {
+                c.b.set_row(j / fy, tc);
             }
         }
+        self.rh = rh;
     }
 
-    /// One red-black Gauss-Seidel sweep, `first` colour first. The second colour of row j - 1
+    /// One red-black Gauss-Seidel sweep, colour `first` first. The second colour of row j - 1
     /// only needs the first colour of rows j - 2 .. j, so both colours are done in one pass over
     /// the rows (the three rows in use stay in cache).
     fn sweep(&mut self, first: usize, zero_start: bool) {
-        let ny = self.a.ny;
+        let ny = self.x.ny;
         for j in 0..ny {
             self.colour_row(j, first, zero_start);
             if j > 0 {
@@ -835,27 +1012,24 @@ impl<T: Real> MgPc<T> {
     fn cycle(&mut self, l: usize) {
         if l == self.levels.len() - 1 {
             let lv = &mut self.levels[l];
-            for (c, b) in self.cb.iter_mut().zip(&lv.b) {
-                *c = b.to();
-            }
+            lv.b.get(&mut self.cb, &mut lv.t);
             self.coarse.solve(&self.cb, &mut self.cx);
-            for (x, c) in lv.x.iter_mut().zip(&self.cx) {
-                *x = T::of(*c);
-            }
+            lv.x.set(&self.cx, |v| v, &mut lv.t);
             return;
         }
         {
             let lv = &mut self.levels[l];
-            // No zeroing: the first sweep's zero start writes every cell of a row before any
-            // neighbour reads it. Red then black before, black then red after: the two
-            // smoothers are adjoint, so the cycle is symmetric.
+            // No zeroing: the first sweep's zero start writes every cell of its colour before
+            // any neighbour reads it, and the other colour's update reads only those. Red then
+            // black before, black then red after: the two smoothers are adjoint, so the cycle is
+            // symmetric.
             for s in 0..self.sweeps {
                 lv.sweep(0, s == 0);
             }
         }
         let (fine, coarse) = self.levels.split_at_mut(l + 1);
         let (f, c) = (&mut fine[l], &mut coarse[0]);
-        f.restrict_residual(&mut c.b, c.a.nx);
+        f.restrict_residual(c);
         if self.kcycle && l + 2 < self.levels.len() {
             self.krylov_correction(l + 1);
             self.prolong_and_smooth(l, 1.0);
@@ -867,14 +1041,23 @@ impl<T: Real> MgPc<T> {
         if l + 2 < self.levels.len() {
             for _ in 1..self.cycle_index {
                 let c = &mut self.levels[l + 1];
-                c.acc.copy_from_slice(&c.x);
-                c.a.residual(&c.b, &c.acc, &mut c.r);
+                c.acc.clone_from(&c.x);
+                let mut r = std::mem::take(&mut c.r.v);
+                for j in 0..c.x.ny {
+                    for (col, rv) in r.iter_mut().enumerate() {
+                        let k = j * c.r.stride;
+                        c.residual_row(j, col, &c.acc, &c.b, &mut rv[k..k + c.r.stride]);
+                    }
+                }
+                c.r.v = r;
                 std::mem::swap(&mut c.b, &mut c.r);
                 self.cycle(l + 1);
                 let c = &mut self.levels[l + 1];
                 std::mem::swap(&mut c.b, &mut c.r);
-                for (x, a) in c.x.iter_mut().zip(&c.acc) {
-                    *x += *a;
+                for (xv, av) in c.x.v.iter_mut().zip(&c.acc.v) {
+                    for (x, a) in xv.iter_mut().zip(av) {
+                        *x += *a;
+                    }
                 }
             }
         }
@@ -884,26 +1067,28 @@ impl<T: Real> MgPc<T> {
     /// x_l += w P x_(l+1), then the post-smoothing.
     fn prolong_and_smooth(&mut self, l: usize, w: f64) {
         let (fine, coarse) = self.levels.split_at_mut(l + 1);
-        let (f, c) = (&mut fine[l], &coarse[0]);
+        let (f, c) = (&mut fine[l], &mut coarse[0]);
         let w = T::of(w);
-        let (nx, cx, fy) = (f.a.nx, c.a.nx, f.fy);
-        for j in 0..f.a.ny {
-            let xc = &c.x[(j / fy) * cx..(j / fy) * cx + cx];
-            let xr = &mut f.x[j * nx..(j + 1) * nx];
-            if f.fx == 1 {
-                for (x, v) in xr.iter_mut().zip(xc) {
-                    *x += w * *v;
+        let (ny, fx, fy, h) = (f.x.ny, f.fx, f.fy, f.x.h());
+        let xc = &mut c.t;
+        for j in 0..ny {
+            if j % fy == 0 {
+                c.x.get_row(j / fy, xc);
+            }
+            let o = f.x.at(j);
+            for col in 0..2 {
+                let xr = &mut f.x.v[col][o..o + h];
+                if fx == 2 {
+                    for (x, v) in xr.iter_mut().zip(xc.iter()) {
+                        *x += w * *v;
+                    }
+                } else {
+                    // Cell m of this colour sits at i = 2 m + (j + col) % 2.
+                    let off = (j + col) % 2;
+                    for (x, v) in xr.iter_mut().zip(xc[off..].iter().step_by(2)) {
+                        *x += w * *v;
+                    }
                 }
-                continue;
-            }
-            // Pairs by chunks (vectorised), then an odd last column.
-            for (p, v) in xr.chunks_exact_mut(2).zip(xc) {
-                let d = w * *v;
-                p[0] += d;
-                p[1] += d;
-            }
-            if nx % 2 == 1 {
-                xr[nx - 1] += w * xc[nx / 2];
             }
         }
         for _ in 0..self.sweeps {
@@ -913,68 +1098,58 @@ impl<T: Real> MgPc<T> {
 
     /// The K-cycle's coarse correction on level l: x = two flexible-CG steps on A x = b from
     /// x = 0, each preconditioned by one cycle from level l (the second skipped when the first
-    /// reduced the residual by 4, Notay's threshold). Vectors, products and dots in f64.
+    /// reduced the residual by 4, Notay's threshold). Vectors, products and dots in f64, in
+    /// natural order.
     fn krylov_correction(&mut self, l: usize) {
         {
             let c = &mut self.levels[l];
-            if c.kc[0].len() != c.b.len() {
-                c.kc = std::array::from_fn(|_| vec![0.0; c.b.len()]);
+            let n = c.a64.len();
+            if c.kc[0].len() != n {
+                c.kc = std::array::from_fn(|_| vec![0.0; n]);
             }
             let [.., b0] = &mut c.kc;
-            for (o, b) in b0.iter_mut().zip(&c.b) {
-                *o = b.to();
-            }
+            c.b.get(b0, &mut c.t);
         }
         self.cycle(l);
         let c = &mut self.levels[l];
         let [d1, v1, .., b0] = &mut c.kc;
-        for (d, x) in d1.iter_mut().zip(&c.x) {
-            *d = x.to();
-        }
+        c.x.get(d1, &mut c.t);
         // Products with the f64 operator: the rounded one loses the packed rows' cancellation.
         c.a64.product(d1, v1);
         let rho1 = dot(d1, v1);
         if !(rho1 > 0.0) {
-            c.x.fill(T::default());
+            c.x.fill_zero();
             return;
         }
         let a1 = dot(d1, b0) / rho1;
         // b0 <- r1 = b - a1 A d1, the second cycle's right-hand side.
         let (mut rr0, mut rr1) = (0.0, 0.0);
-        for ((r, v), b) in b0.iter_mut().zip(v1.iter()).zip(c.b.iter_mut()) {
+        for (r, v) in b0.iter_mut().zip(v1.iter()) {
             rr0 += *r * *r;
             *r -= a1 * v;
             rr1 += *r * *r;
-            *b = T::of(*r);
         }
         if rr1 <= 0.0625 * rr0 {
-            set_scaled(&mut c.x, a1, d1);
+            c.x.set(d1, |d| a1 * d, &mut c.t);
             return;
         }
+        c.b.set(b0, |v| v, &mut c.t);
         self.cycle(l);
         let c = &mut self.levels[l];
         let [d1, v1, d2, v2, r1] = &mut c.kc;
-        for (d, x) in d2.iter_mut().zip(&c.x) {
-            *d = x.to();
-        }
+        c.x.get(d2, &mut c.t);
         c.a64.product(d2, v2);
         let (gamma, beta, a2r) = (dot(d2, v1), dot(d2, v2), dot(d2, r1));
         let rho2 = beta - gamma * gamma / rho1;
         if !(rho2 > 0.0) {
-            set_scaled(&mut c.x, a1, d1);
+            c.x.set(d1, |d| a1 * d, &mut c.t);
             return;
         }
         let (c1, c2) = (a1 - gamma * a2r / (rho1 * rho2), a2r / rho2);
-        for ((x, p), q) in c.x.iter_mut().zip(d1.iter()).zip(d2.iter()) {
-            *x = T::of(c1 * p + c2 * q);
+        for ((v, p), q) in v2.iter_mut().zip(d1.iter()).zip(d2.iter()) {
+            *v = c1 * p + c2 * q;
         }
-    }
-}
-
-/// x = a d, rounded to the cycle's precision.
-fn set_scaled<T: Real>(x: &mut [T], a: f64, d: &[f64]) {
-    for (x, d) in x.iter_mut().zip(d) {
-        *x = T::of(a * d);
+        c.x.set(v2, |v| v, &mut c.t);
     }
 }
 
@@ -1007,13 +1182,11 @@ impl<T: Real> Preconditioner for MgPc<T> {
     fn apply(&mut self, r: &[f64], z: &mut [f64]) {
         // In f32 the cycle moves half the bytes: a preconditioner needs only a few digits, and
         // CG, in f64, still converges to its tolerance.
-        for (b, r) in self.levels[0].b.iter_mut().zip(r) {
-            *b = T::of(*r);
-        }
+        let lv = &mut self.levels[0];
+        lv.b.set(r, |v| v, &mut lv.t);
         self.cycle(0);
-        for (z, x) in z.iter_mut().zip(&self.levels[0].x) {
-            *z = x.to();
-        }
+        let lv = &mut self.levels[0];
+        lv.x.get(z, &mut lv.t);
     }
     fn apply_operator(&self, x: &[f64], y: &mut [f64]) -> bool {
         self.levels[0].a64.product(x, y);
@@ -1086,7 +1259,7 @@ impl<T: Real> MgPc<T> {
     /// only (r halves or doubles; 2 x 2 aggregation keeps it), so the coarse grids become
     /// near-isotropic, where point smoothing and aggregation work best.
     fn shape(&mut self) {
-        let (mut nx, mut ny) = (self.levels[0].a.nx, self.levels[0].a.ny);
+        let (mut nx, mut ny) = (self.levels[0].a64.nx, self.levels[0].a64.ny);
         let mut r = self.levels[0].a64.anisotropy();
         while nx * ny > self.coarsest.max(4) && (nx > 1 || ny > 1) && self.levels.len() < 30 {
             let semi = self.semicoarsening;
@@ -1241,6 +1414,36 @@ mod tests {
             s.residual(&b, &x, &mut r);
             let rn = r.iter().map(|v| v * v).sum::<f64>().sqrt();
             assert!(rn < 1e-13, "{rn}");
+        }
+    }
+
+    /// Split storage round-trips natural rows (the vector path for 8-pair blocks and the scalar
+    /// tails, even and odd nx), puts cell (i, j) in colour (i + j) % 2 at m = i / 2, and keeps
+    /// the pads zero.
+    #[test]
+    fn split_storage_round_trip() {
+        for nx in [1, 2, 3, 15, 16, 17, 33, 40] {
+            let ny = 3;
+            let nat: Vec<f64> = (0..nx * ny).map(|k| 1.0 + k as f64).collect();
+            for padded in [false, true] {
+                let mut sp = Split::<f32>::new(nx, ny, padded);
+                let mut row = vec![0.0f32; nx];
+                sp.set(&nat, |v| v, &mut row);
+                for k in 0..nx * ny {
+                    let (i, j) = (k % nx, k / nx);
+                    assert_eq!(
+                        sp.v[(i + j) % 2][sp.at(j) + i / 2],
+                        nat[k] as f32,
+                        "{nx} {k}"
+                    );
+                }
+                let mut back = vec![0.0; nx * ny];
+                sp.get(&mut back, &mut row);
+                assert_eq!(back, nat, "nx = {nx}");
+                // Every stored value is a cell's: the rest (pads, zero rows) is zero.
+                let stored = sp.v.iter().flatten().filter(|v| **v != 0.0).count();
+                assert_eq!(stored, nx * ny, "nx = {nx}");
+            }
         }
     }
 
