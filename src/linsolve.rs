@@ -170,6 +170,16 @@ pub trait Preconditioner: Send {
     fn apply_operator(&self, _x: &[f64], _y: &mut [f64]) -> bool {
         false
     }
+    /// As `apply_operator`, returning also x . y from the same pass (CG's p . A p); None if it
+    /// holds no copy.
+    fn apply_operator_dot(&self, _x: &[f64], _y: &mut [f64]) -> Option<f64> {
+        None
+    }
+    /// z = M^{-1} r, returning also (z . r, z . q) from the pass that writes z (CG's flexible
+    /// beta); None if it has no such pass, and then z is untouched.
+    fn apply_dot2(&mut self, _r: &[f64], _z: &mut [f64], _q: &[f64]) -> Option<(f64, f64)> {
+        None
+    }
     /// ||A||_inf of the matrix of the last `setup`, if the preconditioner computed it anyway.
     fn operator_inf_norm(&self) -> Option<f64> {
         None

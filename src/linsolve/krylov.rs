@@ -216,8 +216,14 @@ impl KrylovSolver {
         p.copy_from_slice(z);
         let mut rz = dot(r, z);
         for it in 1..=self.max_it {
-            product(pc.as_ref(), a, p, q);
-            let pq = dot(p, q);
+            // The product and p . A p in one pass where the preconditioner holds the operator.
+            let pq = match pc.apply_operator_dot(p, q) {
+                Some(pq) => pq,
+                None => {
+                    product(pc.as_ref(), a, p, q);
+                    dot(p, q)
+                }
+            };
             if !(pq > 0.0) {
                 return Err(format!(
                     "CG: p^T A p = {pq} at iteration {it}: the matrix or preconditioner is not SPD"
@@ -252,11 +258,16 @@ impl KrylovSolver {
             if stop.met_with_xnorm(rn, xn) {
                 return Ok(it);
             }
-            pc.apply(r, z);
             // Flexible (Polak-Ribiere) beta = (z', r' - r) / (z, r) = -alpha (z', q) / (z, r): equal
             // to Fletcher-Reeves' (z', r') / (z, r) for an exactly linear preconditioner, and
             // robust when it is not (the f32 multigrid cycle), where the latter stagnates.
-            let (rz_new, zq) = dot2(r, z, q);
+            let (rz_new, zq) = match pc.apply_dot2(r, z, q) {
+                Some(d) => d,
+                None => {
+                    pc.apply(r, z);
+                    dot2(r, z, q)
+                }
+            };
             let beta = -alpha * zq / rz;
             rz = rz_new;
             for (pi, zi) in p.iter_mut().zip(z.iter()) {

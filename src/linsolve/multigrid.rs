@@ -285,6 +285,30 @@ impl<T: Real> Stencil<T> {
 }
 
 impl Stencil<f64> {
+    /// y = A x, returning x . y from the same pass (row by row, in lanes of eight).
+    fn product_dot(&self, x: &[f64], y: &mut [f64]) -> f64 {
+        let nx = self.nx;
+        let mut acc = [0.0f64; 8];
+        let mut tail = 0.0;
+        for j in 0..self.ny {
+            let (xr, yr) = (&x[j * nx..(j + 1) * nx], &mut y[j * nx..(j + 1) * nx]);
+            self.row_product(j, x, yr);
+            let (cx, cy) = (xr.chunks_exact(8), yr.chunks_exact(8));
+            tail += cx
+                .remainder()
+                .iter()
+                .zip(cy.remainder())
+                .map(|(a, b)| a * b)
+                .sum::<f64>();
+            for (a, b) in cx.zip(cy) {
+                for l in 0..8 {
+                    acc[l] += a[l] * b[l];
+                }
+            }
+        }
+        acc.iter().sum::<f64>() + tail
+    }
+
     /// The Galerkin operator of fx x fy aggregation (fx, fy in {1, 2}: 2 x 2 cells, or pairs
     /// along one axis where the couplings are anisotropic). Inside an aggregate a coupling
     /// enters the coarse diagonal twice (A is symmetric); across it, the coarse east or north
@@ -1191,6 +1215,30 @@ impl<T: Real> Preconditioner for MgPc<T> {
     fn apply_operator(&self, x: &[f64], y: &mut [f64]) -> bool {
         self.levels[0].a64.product(x, y);
         true
+    }
+    fn apply_operator_dot(&self, x: &[f64], y: &mut [f64]) -> Option<f64> {
+        Some(self.levels[0].a64.product_dot(x, y))
+    }
+    fn apply_dot2(&mut self, r: &[f64], z: &mut [f64], q: &[f64]) -> Option<(f64, f64)> {
+        let lv = &mut self.levels[0];
+        lv.b.set(r, |v| v, &mut lv.t);
+        self.cycle(0);
+        // z from the cycle's solution row by row, with z . r and z . q in the same pass.
+        let lv = &mut self.levels[0];
+        let nx = lv.x.nx;
+        let (mut zr, mut zq) = ([0.0f64; 4], [0.0f64; 4]);
+        for j in 0..lv.x.ny {
+            lv.x.get_row(j, &mut lv.t);
+            let o = j * nx;
+            let (zs, rs, qs) = (&mut z[o..o + nx], &r[o..o + nx], &q[o..o + nx]);
+            for (i, ((z, t), (r, q))) in zs.iter_mut().zip(&lv.t).zip(rs.iter().zip(qs)).enumerate()
+            {
+                *z = t.to();
+                zr[i % 4] += *z * r;
+                zq[i % 4] += *z * q;
+            }
+        }
+        Some((zr.iter().sum(), zq.iter().sum()))
     }
     fn operator_inf_norm(&self) -> Option<f64> {
         Some(self.levels[0].inf_norm)
