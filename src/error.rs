@@ -76,7 +76,7 @@ pub enum Error {
     Scene(String),
     /// A parameter of a closure or section is out of range.
     #[error("invalid scene: {0}")]
-    Param(#[from] ParamError),
+    Param(ParamError),
     /// The linear solver failed (did not converge, or the matrix is not SPD).
     #[error("linear solver `{solver}` failed: {msg}")]
     Solver {
@@ -117,3 +117,29 @@ impl Error {
 
 /// Result with the library's error.
 pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+// Not `#[from]`: that would also make the ParamError the error's source, and an error chain
+// printed with `{:#}` would repeat the key and message.
+impl From<ParamError> for Error {
+    fn from(e: ParamError) -> Self {
+        Error::Param(e)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The command line prints errors as a chain (`{:#}`): a bad parameter is named once.
+    #[test]
+    fn parameter_error_is_named_once() {
+        let e = anyhow::Error::from(Error::from(ParamError::new(
+            "numerics.cfl",
+            "expected a number in (0, 1], got 2",
+        )));
+        assert_eq!(
+            format!("{e:#}"),
+            "invalid scene: numerics.cfl: expected a number in (0, 1], got 2"
+        );
+    }
+}

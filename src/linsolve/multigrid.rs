@@ -12,7 +12,9 @@
 //! every level is stored as three diagonals (centre, east, north) instead of compressed rows: no
 //! index arrays and unit-stride, vectorised loops. Red-black ordering (rather than lexicographic)
 //! removes the serial dependence along a row, which made a lexicographic sweep latency-bound
-//! (one fused multiply-add per cell in sequence).
+//! (one fused multiply-add per cell in sequence). What the cycle streams through is kept in
+//! red-black split storage ([`Split`]): each colour's cells of a row contiguous, so a smoothing
+//! step touches only the cells it updates.
 
 use serde::{Deserialize, Serialize};
 
@@ -58,7 +60,8 @@ pub struct Multigrid {
     pub lag: usize,
     /// Pair cells along one direction only while its couplings are at least twice as strong
     /// as the other's (the 301 x 101 paper grids: 2.8 times stronger across the channel), then
-    /// 2 x 2. false: 2 x 2 aggregation on every level.
+    /// 2 x 2; the direction is read from the first matrix. false (default): 2 x 2 on every
+    /// level. Off by default because it lost on the elliptic scenes (README, "Measured").
     #[serde(default)]
     pub semicoarsening: bool,
 }
@@ -1361,7 +1364,7 @@ crate::register_closure!(
         ),
         (
             "semicoarsening",
-            "pair cells along the strongly coupled direction only while it is 2x stronger (true), else 2x2"
+            "true: pair cells along the strongly coupled direction only while it is 2x stronger, then 2x2 (default false)"
         ),
         (
             "lag",
