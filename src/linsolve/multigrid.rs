@@ -828,8 +828,7 @@ impl<T: Real> Level<T> {
             &mut dt[..nx],
             &mut inv[..nx],
         );
-        let mut bad = false;
-        let mut inf_norm = 0.0f64;
+        let (mut bad4, mut norm4) = ([false; 4], [0.0f64; 4]);
         for j in 0..ny {
             let o = j * nx;
             let (e, n) = (&s.e[o..o + nx], &s.n[o..o + nx]);
@@ -857,12 +856,24 @@ impl<T: Real> Level<T> {
             }
             let d = &s.d[o..o + nx];
             for i in 0..nx {
-                bad |= !(d[i] > 0.0);
-                let row = d[i].abs() + o64[i];
-                inf_norm = if row > inf_norm { row } else { inf_norm };
                 let v = T::at_least(ot[i] + (d[i] - o64[i]).max(0.0));
                 dt[i] = v;
                 inv[i] = T::of(1.0 / v.to());
+            }
+            // The checks and ||A||_inf in lanes of four: a single running max and flag kept
+            // the loop scalar.
+            let n4 = nx - nx % 4;
+            for (dc, oc) in d[..n4].chunks_exact(4).zip(o64[..n4].chunks_exact(4)) {
+                for l in 0..4 {
+                    bad4[l] |= !(dc[l] > 0.0);
+                    let row = dc[l].abs() + oc[l];
+                    norm4[l] = if row > norm4[l] { row } else { norm4[l] };
+                }
+            }
+            for i in n4..nx {
+                bad4[0] |= !(d[i] > 0.0);
+                let row = d[i].abs() + o64[i];
+                norm4[0] = if row > norm4[0] { row } else { norm4[0] };
             }
             let sa = &mut self.sa;
             for (to, from) in [
@@ -876,8 +887,8 @@ impl<T: Real> Level<T> {
                 to.set_row(j, from);
             }
         }
-        self.inf_norm = inf_norm;
-        if bad {
+        self.inf_norm = norm4.iter().fold(0.0, |m, v| if *v > m { *v } else { m });
+        if bad4.iter().any(|b| *b) {
             let k = s.d.iter().position(|d| !(*d > 0.0)).unwrap_or(0);
             return Err(format!(
                 "multigrid level {l}: diagonal {k} is {}, not > 0",
@@ -1234,11 +1245,23 @@ impl<T: Real> Preconditioner for MgPc<T> {
             lv.x.get_row(j, &mut lv.t);
             let o = j * nx;
             let (zs, rs, qs) = (&mut z[o..o + nx], &r[o..o + nx], &q[o..o + nx]);
-            for (i, ((z, t), (r, q))) in zs.iter_mut().zip(&lv.t).zip(rs.iter().zip(qs)).enumerate()
+            // Lanes of four by fixed-size chunks (vectorised), then the row's tail in lane 0.
+            let n4 = nx - nx % 4;
+            for ((zc, tc), (rc, qc)) in zs[..n4]
+                .chunks_exact_mut(4)
+                .zip(lv.t[..n4].chunks_exact(4))
+                .zip(rs[..n4].chunks_exact(4).zip(qs[..n4].chunks_exact(4)))
             {
-                *z = t.to();
-                zr[i % 4] += *z * r;
-                zq[i % 4] += *z * q;
+                for l in 0..4 {
+                    zc[l] = tc[l].to();
+                    zr[l] += zc[l] * rc[l];
+                    zq[l] += zc[l] * qc[l];
+                }
+            }
+            for i in n4..nx {
+                zs[i] = lv.t[i].to();
+                zr[0] += zs[i] * rs[i];
+                zq[0] += zs[i] * qs[i];
             }
         }
         Some((zr.iter().sum(), zq.iter().sum()))
