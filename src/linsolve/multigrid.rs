@@ -31,7 +31,9 @@ pub struct Multigrid {
     /// Gauss-Seidel sweeps before and after the coarse correction.
     #[serde(default = "default_sweeps")]
     pub sweeps: usize,
-    /// Scaling of the coarse correction, in (0, 2); 1.8 measured best on the paper's scenes.
+    /// Scaling of the coarse correction, in (0, 2). 1.9 measured best on the paper's scenes
+    /// with the cubic initial guess (iterations per solve 1.5-4% below 1.8's in six of seven
+    /// runs; README, "Measured").
     #[serde(default = "default_over")]
     pub overcorrection: f64,
     /// Coarse cycles per level: 1 = V-cycle, 2 = W-cycle.
@@ -82,7 +84,7 @@ fn default_cycle_index() -> usize {
 }
 
 fn default_over() -> f64 {
-    1.8
+    1.9
 }
 
 fn default_coarse() -> usize {
