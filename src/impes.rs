@@ -108,6 +108,9 @@ pub struct StepInfo {
 /// smoothly in time while fronts sweep through cells, so each degree starts an iterative solver
 /// closer (linear-neutral-standard at 301 x 101, CG + multigrid, iterations per solve: 6.72
 /// linear, 5.70 quadratic, 5.56 cubic); a direct solver ignores the guess.
+/// Highest `numerics.guess_order` (the Lagrange weights live in a fixed array).
+pub const MAX_GUESS_ORDER: usize = 5;
+
 struct Guess {
     /// Earlier solutions, newest first (`order` buffers), and the times of the current one and
     /// of them.
@@ -142,7 +145,7 @@ impl Guess {
         }
         // Lagrange weights of the m + 1 points at t.
         let ts = &self.times[..=m];
-        let mut w = [0.0; 6];
+        let mut w = [0.0; MAX_GUESS_ORDER + 1];
         for (k, wk) in w.iter_mut().enumerate().take(m + 1) {
             *wk = (0..=m)
                 .filter(|&i| i != k)
@@ -1137,14 +1140,12 @@ mod tests {
                         "{s}: {v} {exact}"
                     );
                 }
-            } else {
-                // Degree s - 1 < 3: not exact for the cubic, but exact for the line through the
-                // last two when s = 2.
-                if s == 2 {
-                    let (t0, t1) = (times[0], times[1]);
-                    let lin = |i| f(t1, i) + (f(t1, i) - f(t0, i)) * (t - t1) / (t1 - t0);
-                    assert!((p[0] - lin(0)).abs() < 1e-14 && (p[1] - lin(1)).abs() < 1e-14);
-                }
+            } else if s == 2 {
+                // Degree 1 < 3: not exact for the cubic, but exact for the line through the
+                // last two.
+                let (t0, t1) = (times[0], times[1]);
+                let lin = |i| f(t1, i) + (f(t1, i) - f(t0, i)) * (t - t1) / (t1 - t0);
+                assert!((p[0] - lin(0)).abs() < 1e-14 && (p[1] - lin(1)).abs() < 1e-14);
             }
             // The "solve": the exact solution at t.
             for (i, v) in p.iter_mut().enumerate() {

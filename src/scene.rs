@@ -185,9 +185,10 @@ pub struct Numerics {
     /// the predictor would otherwise chase. See `impes::PressureLag`.
     #[serde(default)]
     pub pressure_tol: f64,
-    /// Initial guess of each pressure solve: the polynomial of this degree (0 to 5) through the
-    /// last solutions, evaluated at the new time (0 = the last solution). Changes only the
-    /// iterations of an iterative solver, which converges to its tolerance from any guess.
+    /// Initial guess of each pressure solve: the polynomial of this degree (0 to
+    /// `impes::MAX_GUESS_ORDER` = 5) through the last solutions, evaluated at the new time (0 =
+    /// the last solution). Changes only the iterations of an iterative solver, which converges
+    /// to its tolerance from any guess.
     #[serde(default = "d_guess_order")]
     pub guess_order: usize,
 }
@@ -554,10 +555,14 @@ impl Scene {
         }
         in_range("numerics.gravity", n.gravity, 0.0, 1e3)?;
         in_range("numerics.pressure_tol", n.pressure_tol, 0.0, 1.0)?;
-        if n.guess_order > 5 {
+        if n.guess_order > crate::impes::MAX_GUESS_ORDER {
             return Err(ParamError::new(
                 "numerics.guess_order",
-                format!("expected an integer in 0..=5, got {}", n.guess_order),
+                format!(
+                    "expected an integer in 0..={}, got {}",
+                    crate::impes::MAX_GUESS_ORDER,
+                    n.guess_order
+                ),
             )
             .into());
         }

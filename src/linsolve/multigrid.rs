@@ -746,7 +746,30 @@ struct SplitStencil<T> {
     n: Split<T>,
 }
 
+/// The other colour's neighbours of the h cells of a row starting at `o` in a padded vector of
+/// row stride `st`: south, north, west, east. The west neighbour of cell m is the other
+/// colour's m - 1 on rows whose cells sit on even i (`off` = 0), m otherwise; the east one m or
+/// m + 1 (the pads hold the walls' zeros).
+fn neighbours<T>(xo: &[T], o: usize, st: usize, h: usize, off: usize) -> [&[T]; 4] {
+    [
+        &xo[o - st..o - st + h],
+        &xo[o + st..o + st + h],
+        &xo[o + off - 1..o + off - 1 + h],
+        &xo[o + off..o + off + h],
+    ]
+}
+
 impl<T: Real> SplitStencil<T> {
+    /// Colour c's south, north, west and east couplings of the h cells from offset k.
+    fn couplings(&self, c: usize, k: usize, h: usize) -> [&[T]; 4] {
+        [
+            &self.s.v[c][k..k + h],
+            &self.n.v[c][k..k + h],
+            &self.w.v[c][k..k + h],
+            &self.e.v[c][k..k + h],
+        ]
+    }
+
     fn new(nx: usize, ny: usize) -> Self {
         let z = Split::new(nx, ny, false);
         Self {
@@ -916,18 +939,8 @@ impl<T: Real> Level<T> {
             }
             return;
         }
-        // The west neighbour of cell m is the other colour's m - 1 on rows whose colour-c cells
-        // sit on even i, m otherwise; the east one m or m + 1 (the pads hold the walls' zeros).
-        let off = (j + c) % 2;
-        let st = self.x.stride;
-        let (xb, xa) = (&xo[o - st..o - st + h], &xo[o + st..o + st + h]);
-        let (xw, xe) = (&xo[o + off - 1..o + off - 1 + h], &xo[o + off..o + off + h]);
-        let (s, n, w, e) = (
-            &sa.s.v[c][k..k + h],
-            &sa.n.v[c][k..k + h],
-            &sa.w.v[c][k..k + h],
-            &sa.e.v[c][k..k + h],
-        );
+        let [xb, xa, xw, xe] = neighbours(xo, o, self.x.stride, h, (j + c) % 2);
+        let [s, n, w, e] = sa.couplings(c, k, h);
         for m in 0..h {
             let t = b[m] - s[m] * xb[m] - n[m] * xa[m];
             out[m] = (t - (w[m] * xw[m] + e[m] * xe[m])) * inv[m];
@@ -939,19 +952,10 @@ impl<T: Real> Level<T> {
         let (h, sa) = (x.h(), &self.sa);
         let k = j * h;
         let o = x.at(j);
-        let (xc, xo) = (&x.v[c][o..o + h], &x.v[1 - c]);
-        let off = (j + c) % 2;
-        let st = x.stride;
-        let (xb, xa) = (&xo[o - st..o - st + h], &xo[o + st..o + st + h]);
-        let (xw, xe) = (&xo[o + off - 1..o + off - 1 + h], &xo[o + off..o + off + h]);
-        let (bb, d, s, n, w, e) = (
-            &b.v[c][k..k + h],
-            &sa.d.v[c][k..k + h],
-            &sa.s.v[c][k..k + h],
-            &sa.n.v[c][k..k + h],
-            &sa.w.v[c][k..k + h],
-            &sa.e.v[c][k..k + h],
-        );
+        let xc = &x.v[c][o..o + h];
+        let [xb, xa, xw, xe] = neighbours(&x.v[1 - c], o, x.stride, h, (j + c) % 2);
+        let [s, n, w, e] = sa.couplings(c, k, h);
+        let (bb, d) = (&b.v[c][k..k + h], &sa.d.v[c][k..k + h]);
         for m in 0..h {
             let ax = d[m] * xc[m] + w[m] * xw[m] + e[m] * xe[m] + s[m] * xb[m] + n[m] * xa[m];
             out[m] = bb[m] - ax;
