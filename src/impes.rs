@@ -300,6 +300,20 @@ pub struct Simulation<'s> {
     w_behind: Vec<f64>,
 }
 
+/// Whether `pred` holds for every value. The lanes do not short-circuit, so the scan
+/// vectorises (an early exit is a branch per value); the time loop's checks all pass but once.
+fn all_hold(v: &[f64], pred: impl Fn(f64) -> bool) -> bool {
+    let mut ok = [true; 4];
+    let chunks = v.chunks_exact(4);
+    let tail = chunks.remainder().iter().all(|x| pred(*x));
+    for c in chunks {
+        for l in 0..4 {
+            ok[l] &= pred(c[l]);
+        }
+    }
+    tail && ok.iter().all(|o| *o)
+}
+
 fn run_err(sim_t: f64, step: usize, msg: impl Into<String>) -> Error {
     Error::Run {
         time: sim_t,
@@ -687,7 +701,9 @@ impl<'s> Simulation<'s> {
         };
         sc.packing
             .mobility(&pctx, sc.rheology.as_ref(), &self.w, &self.c, &mut self.mob);
-        if let Some(bad) = self.mob.iter().position(|m| !(m.is_finite() && *m > 0.0)) {
+        let good = |m: f64| m.is_finite() & (m > 0.0);
+        if !all_hold(&self.mob, good) {
+            let bad = self.mob.iter().position(|m| !good(*m)).unwrap_or(0);
             return Err(run_err(
                 self.time,
                 self.step,
@@ -759,7 +775,7 @@ impl<'s> Simulation<'s> {
                 solver: label(),
                 msg,
             })?;
-        if !stats.relative_residual.is_finite() || self.p_dev.iter().any(|p| !p.is_finite()) {
+        if !stats.relative_residual.is_finite() || !all_hold(&self.p_dev, f64::is_finite) {
             return Err(run_err(
                 self.time,
                 self.step,
@@ -800,16 +816,15 @@ impl<'s> Simulation<'s> {
         let (nx, ny) = (g.nx, g.ny);
         let settle = !self.settle_coef.is_empty();
         // A w_k / (2 sum_f B_f |q_f|) over the faces through which k loses particles (inflow
-        // faces carry C_f >= 0 and do not count), row by row and branch-free so it vectorises;
-        // a cell that loses nothing gives +inf.
+        // faces carry C_f >= 0 and do not count); a cell that loses nothing gives +inf. The sums
+        // go to a segment buffer (element-wise, vectorised) and the minimum runs in four lanes:
+        // a single running min chained every cell's division (latency-bound, 4.5% of a run).
+        const SEG: usize = 256;
+        let mut buf = [0.0f64; SEG];
+        let mut lanes = [f64::INFINITY; 4];
         let a = g.area();
-        let mut dt = f64::INFINITY;
         for j in 0..ny {
             let (x0, y0, y1) = (j * (nx + 1), j * nx, (j + 1) * nx);
-            let (qx, bx) = (&self.qx[x0..x0 + nx + 1], &self.bx[x0..x0 + nx + 1]);
-            let (qb, bb) = (&self.qy[y0..y0 + nx], &self.by[y0..y0 + nx]);
-            let (qt, bt) = (&self.qy[y1..y1 + nx], &self.by[y1..y1 + nx]);
-            let w = &self.w[y0..y0 + nx];
             // Settling (coef > 0 downward) leaves through the bottom face, or the top one for
             // buoyant particles; walls carry no flux.
             let (sb, st) = if settle {
@@ -820,18 +835,61 @@ impl<'s> Simulation<'s> {
             } else {
                 (None, None)
             };
-            for i in 0..nx {
-                let mut s = bx[i] * (-qx[i]).max(0.0) + bx[i + 1] * qx[i + 1].max(0.0);
-                s += bb[i] * (-qb[i]).max(0.0) + bt[i] * qt[i].max(0.0);
+            for lo in (0..nx).step_by(SEG) {
+                let hi = (lo + SEG).min(nx);
+                let s = &mut buf[..hi - lo];
+                let (qw, qe) = (
+                    &self.qx[x0 + lo..x0 + hi],
+                    &self.qx[x0 + lo + 1..x0 + hi + 1],
+                );
+                let (bw, be) = (
+                    &self.bx[x0 + lo..x0 + hi],
+                    &self.bx[x0 + lo + 1..x0 + hi + 1],
+                );
+                for ((s, (qw, qe)), (bw, be)) in
+                    s.iter_mut().zip(qw.iter().zip(qe)).zip(bw.iter().zip(be))
+                {
+                    *s = bw * (-qw).max(0.0) + be * qe.max(0.0);
+                }
+                let (qb, bb) = (&self.qy[y0 + lo..y0 + hi], &self.by[y0 + lo..y0 + hi]);
+                let (qt, bt) = (&self.qy[y1 + lo..y1 + hi], &self.by[y1 + lo..y1 + hi]);
+                for ((s, (qb, qt)), (bb, bt)) in
+                    s.iter_mut().zip(qb.iter().zip(qt)).zip(bb.iter().zip(bt))
+                {
+                    *s += bb * (-qb).max(0.0) + bt * qt.max(0.0);
+                }
                 if let Some(c) = sb {
-                    s += bb[i] * c[i].max(0.0);
+                    for ((s, b), c) in s.iter_mut().zip(bb).zip(&c[lo..hi]) {
+                        *s += b * c.max(0.0);
+                    }
                 }
                 if let Some(c) = st {
-                    s += bt[i] * (-c[i]).max(0.0);
+                    for ((s, b), c) in s.iter_mut().zip(bt).zip(&c[lo..hi]) {
+                        *s += b * (-c).max(0.0);
+                    }
                 }
-                dt = dt.min(a * w[i] / (2.0 * s));
+                let w = &self.w[y0 + lo..y0 + hi];
+                let (sc, wc) = (s.chunks_exact(4), w.chunks_exact(4));
+                let (st4, wt4) = (sc.remainder(), wc.remainder());
+                for (s4, w4) in sc.zip(wc) {
+                    for l in 0..4 {
+                        let v = a * w4[l] / (2.0 * s4[l]);
+                        if v < lanes[l] {
+                            lanes[l] = v;
+                        }
+                    }
+                }
+                for (s, w) in st4.iter().zip(wt4) {
+                    let v = a * w / (2.0 * s);
+                    if v < lanes[0] {
+                        lanes[0] = v;
+                    }
+                }
             }
         }
+        let dt = lanes
+            .iter()
+            .fold(f64::INFINITY, |m, &v| if v < m { v } else { m });
         dt * self.scene.numerics.cfl
     }
 

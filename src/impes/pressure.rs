@@ -66,6 +66,8 @@ pub struct Transmissibility {
     pub tx: Vec<f64>,
     /// y-faces, `Grid::yface` order.
     pub ty: Vec<f64>,
+    /// A row of face terms (assembly workspace).
+    row: Vec<f64>,
 }
 
 impl Transmissibility {
@@ -74,6 +76,7 @@ impl Transmissibility {
         Self {
             tx: vec![0.0; g.xfaces()],
             ty: vec![0.0; g.yfaces()],
+            row: vec![0.0; g.nx + 1],
         }
     }
 
@@ -133,12 +136,19 @@ pub fn assemble(
             // The interior x-faces' T (p_h,L - p_h,R) moves to the right-hand side (outflow
             // T (p_k - p_L) = T (p'_k - p'_L) + T (p_h,k - p_h,L)); the outlet face's is zero
             // since p_out is the last column's p_h, and the y-faces' by construction of p_h.
+            // Cell k gains the flux of its west face and loses that of its east one, in this
+            // order (as face-by-face accumulation would); the faces' terms go to a row buffer
+            // first so both passes vectorise. The inlet and outlet faces' terms are zero.
+            let gf = &mut t.row;
             for j in 0..ny {
                 let (o, f) = (j * nx, j * (nx + 1));
-                for i in 1..nx {
-                    let gf = t.tx[f + i] * (p_h[o + i - 1] - p_h[o + i]);
-                    rhs[o + i - 1] -= gf;
-                    rhs[o + i] += gf;
+                let (tr, ph) = (&t.tx[f + 1..f + nx], &p_h[o..o + nx]);
+                for ((g, t), (l, r)) in gf[1..nx].iter_mut().zip(tr).zip(ph.iter().zip(&ph[1..])) {
+                    *g = t * (l - r);
+                }
+                let r = &mut rhs[o..o + nx];
+                for (r, (w, e)) in r.iter_mut().zip(gf.iter().zip(&gf[1..])) {
+                    *r = (*r + w) - e;
                 }
             }
         }
@@ -148,31 +158,62 @@ pub fn assemble(
     // diagonal sums the four faces in that order (absent faces hold 0: the inlet face carries a
     // given flux, walls none; the outlet face holds the Dirichlet half-cell term).
     let (tx, ty) = (&t.tx, &t.ty);
-    for j in 0..ny {
-        for i in 0..nx {
-            let k = g.cell(i, j);
-            let (fs, fw) = (g.yface(i, j), g.xface(i, j));
-            let (ts, tw, te, tn) = (ty[fs], tx[fw], tx[fw + 1], ty[fs + nx]);
-            let mut pos = a.row_ptr[k];
-            if j > 0 {
-                a.vals[pos] = -ts;
-                pos += 1;
-            }
-            if i > 0 {
-                a.vals[pos] = -tw;
-                pos += 1;
-            }
-            a.vals[pos] = ts + tw + te + tn;
+    let cell = |vals: &mut [f64], i: usize, j: usize| {
+        let k = g.cell(i, j);
+        let (fs, fw) = (g.yface(i, j), g.xface(i, j));
+        let (ts, tw, te, tn) = (ty[fs], tx[fw], tx[fw + 1], ty[fs + nx]);
+        let mut pos = a.row_ptr[k];
+        if j > 0 {
+            vals[pos] = -ts;
             pos += 1;
-            if i + 1 < nx {
-                a.vals[pos] = -te;
-                pos += 1;
-            }
-            if j + 1 < ny {
-                a.vals[pos] = -tn;
+        }
+        if i > 0 {
+            vals[pos] = -tw;
+            pos += 1;
+        }
+        vals[pos] = ts + tw + te + tn;
+        pos += 1;
+        if i + 1 < nx {
+            vals[pos] = -te;
+            pos += 1;
+        }
+        if j + 1 < ny {
+            vals[pos] = -tn;
+        }
+    };
+    let mut vals = std::mem::take(&mut a.vals);
+    for j in 0..ny {
+        cell(&mut vals, 0, j);
+        if nx > 2 {
+            // Interior cells of a row all hold west, centre and east: fixed-size chunks, no
+            // per-entry branches.
+            let (south, north) = (usize::from(j > 0), j + 1 < ny);
+            let (o, f) = (j * nx, j * (nx + 1));
+            let len = 3 + south + usize::from(north);
+            let row = &mut vals[a.row_ptr[o + 1]..a.row_ptr[o + nx - 1]];
+            let (tw, te) = (&tx[f + 1..f + nx - 1], &tx[f + 2..f + nx]);
+            let (ts, tn) = (&ty[o + 1..o + nx - 1], &ty[o + nx + 1..o + 2 * nx - 1]);
+            for ((c, (tw, te)), (ts, tn)) in row
+                .chunks_exact_mut(len)
+                .zip(tw.iter().zip(te))
+                .zip(ts.iter().zip(tn))
+            {
+                if south == 1 {
+                    c[0] = -ts;
+                }
+                c[south] = -tw;
+                c[south + 1] = ts + tw + te + tn;
+                c[south + 2] = -te;
+                if north {
+                    c[south + 3] = -tn;
+                }
             }
         }
+        if nx > 1 {
+            cell(&mut vals, nx - 1, j);
+        }
     }
+    a.vals = vals;
 }
 
 /// The pressure system of a mobility field without gravity, for solver studies and tests:
