@@ -156,15 +156,26 @@ impl Guess {
         // (its weight is 0 while it holds no solution yet). One pass per buffer: these vectorise.
         let (last, rest) = self.older.split_last_mut().expect("order >= 1");
         let wl = if m == order { w[order] } else { 0.0 };
-        for (pi, li) in p.iter_mut().zip(last.iter_mut()) {
-            let cur = *pi;
-            *pi = w[0] * cur + wl * *li;
-            *li = cur;
-        }
-        for (k, older) in rest.iter().enumerate().take(m.min(order - 1)) {
-            let wk = w[k + 1];
-            for (pi, o) in p.iter_mut().zip(older) {
-                *pi += wk * o;
+        let rest = &rest[..m.min(order - 1)];
+        if let [o1, o2] = rest {
+            // The default cubic in one pass (same order of operations as the passes below).
+            let (w1, w2) = (w[1], w[2]);
+            for ((pi, li), (a, b)) in p.iter_mut().zip(last.iter_mut()).zip(o1.iter().zip(o2)) {
+                let cur = *pi;
+                *pi = ((w[0] * cur + wl * *li) + w1 * a) + w2 * b;
+                *li = cur;
+            }
+        } else {
+            for (pi, li) in p.iter_mut().zip(last.iter_mut()) {
+                let cur = *pi;
+                *pi = w[0] * cur + wl * *li;
+                *li = cur;
+            }
+            for (k, older) in rest.iter().enumerate() {
+                let wk = w[k + 1];
+                for (pi, o) in p.iter_mut().zip(older) {
+                    *pi += wk * o;
+                }
             }
         }
         self.older.rotate_right(1);
@@ -312,6 +323,19 @@ fn all_hold(v: &[f64], pred: impl Fn(f64) -> bool) -> bool {
         }
     }
     tail && ok.iter().all(|o| *o)
+}
+
+/// The sum in four lanes (vectorised; the order differs from a running sum by round-off).
+fn lane_sum(v: &[f64]) -> f64 {
+    let mut s = [0.0f64; 4];
+    let chunks = v.chunks_exact(4);
+    let tail: f64 = chunks.remainder().iter().sum();
+    for c in chunks {
+        for l in 0..4 {
+            s[l] += c[l];
+        }
+    }
+    (s[0] + s[1]) + (s[2] + s[3]) + tail
 }
 
 fn run_err(sim_t: f64, step: usize, msg: impl Into<String>) -> Error {
@@ -1087,7 +1111,6 @@ impl<'s> Simulation<'s> {
             .map_err(|m| run_err(self.time, self.step, m))?;
         self.limited_fluxes += tr.limited;
         let cmax = sc.particles.max_concentration;
-        let mut total = 0.0;
         let cells = self
             .m
             .iter_mut()
@@ -1097,8 +1120,9 @@ impl<'s> Simulation<'s> {
         for (((m, m2), c), w) in cells {
             *m = 0.5 * (*m + m2);
             *c = (*m / w).min(cmax);
-            total += *m;
         }
+        // In four lanes: a single running sum would serialise this loop (and did the one above).
+        let total = lane_sum(&self.m);
         self.mass.injected += 0.5 * dt * (in1 + in2);
         self.mass.outflow += 0.5 * dt * (out1 + out2);
         self.mass.stored = total * self.grid.area();
