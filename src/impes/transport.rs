@@ -57,8 +57,6 @@ pub(crate) struct Transport {
     touched: Vec<usize>,
     queued: Vec<bool>,
     visits: Vec<u8>,
-    /// A row of "may overfill" flags of the update.
-    flags: Vec<bool>,
     /// Number of flux scalings by the packing limiter in the last step.
     pub limited: usize,
 }
@@ -80,7 +78,6 @@ impl Transport {
             touched: Vec::new(),
             queued: vec![false; n],
             visits: vec![0; n],
-            flags: vec![false; g.nx],
             limited: 0,
         }
     }
@@ -266,25 +263,13 @@ impl Transport {
                 &self.fy[j * nx..(j + 1) * nx],
                 &self.fy[(j + 1) * nx..(j + 2) * nx],
             );
-            let o = j * nx;
-            let (mr, cr, out) = (&m[o..o + nx], &cap[o..o + nx], &mut m_out[o..o + nx]);
-            // Branch-free (vectorised): the update, and a flag wherever it may overfill: a
-            // superset of the exact test below, which differs from the update by round-off.
-            let loose = 1.0 - 64.0 * f64::EPSILON;
-            let flags = &mut self.flags[..nx];
             for i in 0..nx {
+                let k = j * nx + i;
                 let net = fx[i] - fx[i + 1] + fb[i] - ft[i];
-                let v = mr[i] + s * net;
-                out[i] = v.clamp(0.0, cr[i]);
-                flags[i] = v > cr[i] * loose;
-            }
-            if flags.contains(&true) {
-                for i in (0..nx).filter(|&i| flags[i]) {
-                    let net = fx[i] - fx[i + 1] + fb[i] - ft[i];
-                    if mr[i] + net / a_dt > cr[i] {
-                        self.stack.push(o + i);
-                        self.queued[o + i] = true;
-                    }
+                m_out[k] = (m[k] + s * net).clamp(0.0, cap[k]);
+                if m[k] + net / a_dt > cap[k] {
+                    self.stack.push(k);
+                    self.queued[k] = true;
                 }
             }
         }
