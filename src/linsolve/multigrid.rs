@@ -28,7 +28,10 @@ pub struct Multigrid {
     /// Stop coarsening below this many unknowns (solved exactly).
     #[serde(default = "default_coarse")]
     pub coarsest: usize,
-    /// Gauss-Seidel sweeps before and after the coarse correction.
+    /// Gauss-Seidel sweeps before and after the coarse correction. 3 (default; was 2 until the
+    /// split storage made a sweep cheaper): 18-29% fewer iterations (linear-neutral-standard
+    /// 5.34 -> 4.03 per solve, elliptic-neutral-standard 14.37 -> 11.83) for about 15-25% more
+    /// work per cycle; 4 gains nothing more (README, "Measured").
     #[serde(default = "default_sweeps")]
     pub sweeps: usize,
     /// Scaling of the coarse correction, in (0, 2). 1.9 measured best on the paper's scenes
@@ -91,7 +94,7 @@ fn default_coarse() -> usize {
     400
 }
 fn default_sweeps() -> usize {
-    2
+    3
 }
 
 impl Default for Multigrid {
