@@ -153,7 +153,8 @@ impl Guess {
                 .product();
         }
         // The oldest buffer is read, then receives the current solution, and becomes the newest
-        // (its weight is 0 while it holds no solution yet). One pass per buffer: these vectorise.
+        // (its weight is 0 while it holds no solution yet). One vectorised pass for the default
+        // cubic, else one per buffer.
         let (last, rest) = self.older.split_last_mut().expect("order >= 1");
         let wl = if m == order { w[order] } else { 0.0 };
         let rest = &rest[..m.min(order - 1)];
@@ -1198,7 +1199,7 @@ impl<'s> Simulation<'s> {
 
 #[cfg(test)]
 mod tests {
-    use super::Guess;
+    use super::{Guess, Simulation};
 
     /// A cubic in time is extrapolated exactly (to round-off) from four solves at uneven times,
     /// and lower degrees are used while fewer solves lie behind.
@@ -1254,5 +1255,57 @@ mod tests {
         p[0] = 2.0;
         g.extrapolate(1.0, &mut p);
         assert!(p[0].is_finite() && (p[0] - 2.0).abs() < 1e-15, "{}", p[0]);
+    }
+
+    /// The step bound's segmented, four-lane minimum equals the per-cell formula (transport
+    /// module docs) exactly: a minimum has no round-off and every cell's expression is the same.
+    /// With and without settling, one segment with a tail (37 cells) and two (301).
+    #[test]
+    fn stable_dt_is_the_per_cell_bound() {
+        for (nx, ny) in [(37, 13), (301, 5)] {
+            for settling in ["none", "stokes"] {
+                let sets = vec![
+                    format!("grid.nx={nx}"),
+                    format!("grid.ny={ny}"),
+                    format!("settling.type={settling}"),
+                    "injection.concentration=0.3".to_string(),
+                ];
+                let sc = crate::paper::scene("elliptic-sand-standard", &sets).unwrap();
+                let mut sim = Simulation::new(&sc).unwrap();
+                for _ in 0..30 {
+                    sim.step(f64::INFINITY).unwrap();
+                }
+                assert_eq!(sim.settle_coef.is_empty(), settling == "none");
+                let g = &sim.grid;
+                let mut want = f64::INFINITY;
+                for j in 0..ny {
+                    for i in 0..nx {
+                        let (w, e) = (g.xface(i, j), g.xface(i + 1, j));
+                        let (s, n) = (g.yface(i, j), g.yface(i, j + 1));
+                        let mut out =
+                            sim.bx[w] * (-sim.qx[w]).max(0.0) + sim.bx[e] * sim.qx[e].max(0.0);
+                        out += sim.by[s] * (-sim.qy[s]).max(0.0) + sim.by[n] * sim.qy[n].max(0.0);
+                        if !sim.settle_coef.is_empty() {
+                            if j > 0 {
+                                out += sim.by[s] * sim.settle_coef[s].max(0.0);
+                            }
+                            if j + 1 < ny {
+                                out += sim.by[n] * (-sim.settle_coef[n]).max(0.0);
+                            }
+                        }
+                        want = want.min(g.area() * sim.w[g.cell(i, j)] / (2.0 * out));
+                    }
+                }
+                assert!(
+                    want.is_finite() && want > 0.0,
+                    "{nx} x {ny} {settling}: {want}"
+                );
+                assert_eq!(
+                    sim.stable_dt(),
+                    want * sc.numerics.cfl,
+                    "{nx} x {ny} {settling}"
+                );
+            }
+        }
     }
 }
