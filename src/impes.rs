@@ -153,30 +153,18 @@ impl Guess {
                 .product();
         }
         // The oldest buffer is read, then receives the current solution, and becomes the newest
-        // (its weight is 0 while it holds no solution yet). One vectorised pass for the default
-        // cubic, else one per buffer.
+        // (its weight is 0 while it holds no solution yet). One pass per buffer: these vectorise.
         let (last, rest) = self.older.split_last_mut().expect("order >= 1");
         let wl = if m == order { w[order] } else { 0.0 };
-        let rest = &rest[..m.min(order - 1)];
-        if let [o1, o2] = rest {
-            // The default cubic in one pass (same order of operations as the passes below).
-            let (w1, w2) = (w[1], w[2]);
-            for ((pi, li), (a, b)) in p.iter_mut().zip(last.iter_mut()).zip(o1.iter().zip(o2)) {
-                let cur = *pi;
-                *pi = ((w[0] * cur + wl * *li) + w1 * a) + w2 * b;
-                *li = cur;
-            }
-        } else {
-            for (pi, li) in p.iter_mut().zip(last.iter_mut()) {
-                let cur = *pi;
-                *pi = w[0] * cur + wl * *li;
-                *li = cur;
-            }
-            for (k, older) in rest.iter().enumerate() {
-                let wk = w[k + 1];
-                for (pi, o) in p.iter_mut().zip(older) {
-                    *pi += wk * o;
-                }
+        for (pi, li) in p.iter_mut().zip(last.iter_mut()) {
+            let cur = *pi;
+            *pi = w[0] * cur + wl * *li;
+            *li = cur;
+        }
+        for (k, older) in rest.iter().enumerate().take(m.min(order - 1)) {
+            let wk = w[k + 1];
+            for (pi, o) in p.iter_mut().zip(older) {
+                *pi += wk * o;
             }
         }
         self.older.rotate_right(1);

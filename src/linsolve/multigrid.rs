@@ -116,12 +116,12 @@ impl Default for Multigrid {
 /// coupling of k and k + 1 (zero in the last column), `n[k]` that of k and k + nx (zero in the
 /// top row).
 #[derive(Debug, Clone)]
-struct Stencil<T = f64> {
+struct Stencil {
     nx: usize,
     ny: usize,
-    d: Vec<T>,
-    e: Vec<T>,
-    n: Vec<T>,
+    d: Vec<f64>,
+    e: Vec<f64>,
+    n: Vec<f64>,
 }
 
 /// f64 for the operator and the Galerkin sums; f32 (default) or f64 for what the cycle streams
@@ -227,15 +227,15 @@ impl Real for f32 {
     }
 }
 
-impl<T: Real> Stencil<T> {
+impl Stencil {
     fn zeros(nx: usize, ny: usize) -> Self {
         let len = nx * ny;
         Self {
             nx,
             ny,
-            d: vec![T::default(); len],
-            e: vec![T::default(); len],
-            n: vec![T::default(); len],
+            d: vec![0.0; len],
+            e: vec![0.0; len],
+            n: vec![0.0; len],
         }
     }
 
@@ -244,7 +244,7 @@ impl<T: Real> Stencil<T> {
     }
 
     /// Row j of A x into `out`: the row's own couplings, then those to the rows below and above.
-    fn row_product(&self, j: usize, x: &[T], out: &mut [T]) {
+    fn row_product(&self, j: usize, x: &[f64], out: &mut [f64]) {
         let (nx, ny) = (self.nx, self.ny);
         let o = j * nx;
         let xr = &x[o..o + nx];
@@ -254,24 +254,24 @@ impl<T: Real> Stencil<T> {
             out[i] = d[i] * xr[i] + e[i - 1] * xr[i - 1];
         }
         for i in 0..nx - 1 {
-            out[i] = out[i] + e[i] * xr[i + 1];
+            out[i] += e[i] * xr[i + 1];
         }
         if j > 0 {
             let (xs, ns) = (&x[o - nx..o], &self.n[o - nx..o]);
             for i in 0..nx {
-                out[i] = out[i] + ns[i] * xs[i];
+                out[i] += ns[i] * xs[i];
             }
         }
         if j + 1 < ny {
             let (xs, ns) = (&x[o + nx..o + 2 * nx], &self.n[o..o + nx]);
             for i in 0..nx {
-                out[i] = out[i] + ns[i] * xs[i];
+                out[i] += ns[i] * xs[i];
             }
         }
     }
 
     /// y = A x.
-    fn product(&self, x: &[T], y: &mut [T]) {
+    fn product(&self, x: &[f64], y: &mut [f64]) {
         let nx = self.nx;
         for j in 0..self.ny {
             self.row_product(j, x, &mut y[j * nx..(j + 1) * nx]);
@@ -280,7 +280,7 @@ impl<T: Real> Stencil<T> {
 
     /// r = b - A x.
     #[cfg(test)]
-    fn residual(&self, b: &[T], x: &[T], r: &mut [T]) {
+    fn residual(&self, b: &[f64], x: &[f64], r: &mut [f64]) {
         let nx = self.nx;
         for j in 0..self.ny {
             let rr = &mut r[j * nx..(j + 1) * nx];
@@ -290,9 +290,7 @@ impl<T: Real> Stencil<T> {
             }
         }
     }
-}
 
-impl Stencil<f64> {
     /// y = A x, returning x . y from the same pass (row by row, in lanes of eight).
     fn product_dot(&self, x: &[f64], y: &mut [f64]) -> f64 {
         let nx = self.nx;
@@ -1056,6 +1054,15 @@ fn infer_nx(a: &CsrMatrix) -> Option<usize> {
 }
 
 impl<T: Real> MgPc<T> {
+    /// One cycle on the finest level for the right-hand side r (its solution is left in the
+    /// level's x). In f32 the cycle moves half the bytes: a preconditioner needs only a few
+    /// digits, and CG, in f64, still converges to its tolerance.
+    fn cycle_on(&mut self, r: &[f64]) {
+        let lv = &mut self.levels[0];
+        lv.b.set(r, |v| v, &mut lv.t);
+        self.cycle(0);
+    }
+
     fn cycle(&mut self, l: usize) {
         if l == self.levels.len() - 1 {
             let lv = &mut self.levels[l];
@@ -1227,11 +1234,7 @@ impl<T: Real> Preconditioner for MgPc<T> {
         self.coarse.factor(&last.a64)
     }
     fn apply(&mut self, r: &[f64], z: &mut [f64]) {
-        // In f32 the cycle moves half the bytes: a preconditioner needs only a few digits, and
-        // CG, in f64, still converges to its tolerance.
-        let lv = &mut self.levels[0];
-        lv.b.set(r, |v| v, &mut lv.t);
-        self.cycle(0);
+        self.cycle_on(r);
         let lv = &mut self.levels[0];
         lv.x.get(z, &mut lv.t);
     }
@@ -1243,9 +1246,7 @@ impl<T: Real> Preconditioner for MgPc<T> {
         Some(self.levels[0].a64.product_dot(x, y))
     }
     fn apply_dot2(&mut self, r: &[f64], z: &mut [f64], q: &[f64]) -> Option<(f64, f64)> {
-        let lv = &mut self.levels[0];
-        lv.b.set(r, |v| v, &mut lv.t);
-        self.cycle(0);
+        self.cycle_on(r);
         // z from the cycle's solution row by row, with z . r and z . q in the same pass.
         let lv = &mut self.levels[0];
         let nx = lv.x.nx;
