@@ -735,15 +735,16 @@ impl<T: Real> Split<T> {
     }
 }
 
-/// One level's operator in split storage (unpadded rows): for each cell its diagonal, inverse
-/// diagonal and the couplings to its west, east, south and north neighbours (zero at walls and
-/// in pads).
+/// One level's operator in split storage: for each cell its diagonal and inverse diagonal
+/// (unpadded rows), and its couplings to its east and north neighbours in the padded layout of
+/// x (zero at walls and in pads). The operator is symmetric, so a cell's west coupling is its
+/// west neighbour's east one and its south coupling its south neighbour's north one: they are
+/// read from the other colour at the offsets of the neighbours themselves, and a sweep streams
+/// three coefficients per cell instead of five.
 struct SplitStencil<T> {
     d: Split<T>,
     inv: Split<T>,
-    w: Split<T>,
     e: Split<T>,
-    s: Split<T>,
     n: Split<T>,
 }
 
@@ -761,25 +762,26 @@ fn neighbours<T>(xo: &[T], o: usize, st: usize, h: usize, off: usize) -> [&[T]; 
 }
 
 impl<T: Real> SplitStencil<T> {
-    /// Colour c's south, north, west and east couplings of the h cells from offset k.
-    fn couplings(&self, c: usize, k: usize, h: usize) -> [&[T]; 4] {
+    /// Colour c's south, north, west and east couplings of the h cells of row j (padded
+    /// offset o, `off` as for [`neighbours`]).
+    fn couplings(&self, c: usize, o: usize, off: usize) -> [&[T]; 4] {
+        let (st, h) = (self.e.stride, self.e.h());
+        let (eo, no) = (&self.e.v[1 - c], &self.n.v[1 - c]);
         [
-            &self.s.v[c][k..k + h],
-            &self.n.v[c][k..k + h],
-            &self.w.v[c][k..k + h],
-            &self.e.v[c][k..k + h],
+            &no[o - st..o - st + h],
+            &self.n.v[c][o..o + h],
+            &eo[o + off - 1..o + off - 1 + h],
+            &self.e.v[c][o..o + h],
         ]
     }
 
     fn new(nx: usize, ny: usize) -> Self {
-        let z = Split::new(nx, ny, false);
+        let (z, p) = (Split::new(nx, ny, false), Split::new(nx, ny, true));
         Self {
             d: z.clone(),
-            inv: z.clone(),
-            w: z.clone(),
-            e: z.clone(),
-            s: z.clone(),
-            n: z,
+            inv: z,
+            e: p.clone(),
+            n: p,
         }
     }
 }
@@ -800,10 +802,10 @@ struct Level<T: Real> {
     /// and the right-hand side, then the residual r1.
     kc: [Vec<f64>; 5],
     /// Two half rows of residual, one natural row, and `refresh`'s rows of the rounded
-    /// operator (east, north, south, west, diagonal, inverse diagonal).
+    /// operator (east, north, diagonal, inverse diagonal).
     rh: [Vec<T>; 2],
     t: Vec<T>,
-    rows: [Vec<T>; 6],
+    rows: [Vec<T>; 4],
     /// Two rows of f64 off-diagonal sums for `refresh`.
     off: [Vec<f64>; 2],
     /// ||A||_inf of `a64`, from `refresh`'s row sums.
@@ -845,15 +847,8 @@ impl<T: Real> Level<T> {
         let [o64, ot] = &mut self.off;
         // Slices of the row length: the loops below then carry no bounds checks and vectorise.
         let (o64, ot) = (&mut o64[..nx], &mut ot[..nx]);
-        let [et, nt, st, wt, dt, inv] = &mut self.rows;
-        let (et, nt, st, wt, dt, inv) = (
-            &mut et[..nx],
-            &mut nt[..nx],
-            &mut st[..nx],
-            &mut wt[..nx],
-            &mut dt[..nx],
-            &mut inv[..nx],
-        );
+        let [et, nt, dt, inv] = &mut self.rows;
+        let (et, nt, dt, inv) = (&mut et[..nx], &mut nt[..nx], &mut dt[..nx], &mut inv[..nx]);
         let (mut bad4, mut norm4) = ([false; 4], [0.0f64; 4]);
         for j in 0..ny {
             let o = j * nx;
@@ -864,21 +859,18 @@ impl<T: Real> Level<T> {
                 o64[i] = e[i].abs() + n[i].abs();
                 ot[i] = et[i].to().abs() + nt[i].to().abs();
             }
-            wt[0] = T::default();
+            // The west and south couplings are the west and south neighbours' east and north
+            // ones (stored once, see SplitStencil); they enter the row sums only.
             for i in 1..nx {
-                wt[i] = et[i - 1];
                 o64[i] += e[i - 1].abs();
                 ot[i] += et[i - 1].to().abs();
             }
             if j > 0 {
                 let ns = &s.n[o - nx..o];
                 for i in 0..nx {
-                    st[i] = T::of(ns[i]);
                     o64[i] += ns[i].abs();
-                    ot[i] += st[i].to().abs();
+                    ot[i] += T::of(ns[i]).to().abs();
                 }
-            } else {
-                st.fill(T::default());
             }
             let d = &s.d[o..o + nx];
             for i in 0..nx {
@@ -905,8 +897,6 @@ impl<T: Real> Level<T> {
             for (to, from) in [
                 (&mut sa.e, &*et),
                 (&mut sa.n, &*nt),
-                (&mut sa.s, &*st),
-                (&mut sa.w, &*wt),
                 (&mut sa.d, &*dt),
                 (&mut sa.inv, &*inv),
             ] {
@@ -940,8 +930,9 @@ impl<T: Real> Level<T> {
             }
             return;
         }
-        let [xb, xa, xw, xe] = neighbours(xo, o, self.x.stride, h, (j + c) % 2);
-        let [s, n, w, e] = sa.couplings(c, k, h);
+        let off = (j + c) % 2;
+        let [xb, xa, xw, xe] = neighbours(xo, o, self.x.stride, h, off);
+        let [s, n, w, e] = sa.couplings(c, o, off);
         for m in 0..h {
             let t = b[m] - s[m] * xb[m] - n[m] * xa[m];
             out[m] = (t - (w[m] * xw[m] + e[m] * xe[m])) * inv[m];
@@ -954,8 +945,9 @@ impl<T: Real> Level<T> {
         let k = j * h;
         let o = x.at(j);
         let xc = &x.v[c][o..o + h];
-        let [xb, xa, xw, xe] = neighbours(&x.v[1 - c], o, x.stride, h, (j + c) % 2);
-        let [s, n, w, e] = sa.couplings(c, k, h);
+        let off = (j + c) % 2;
+        let [xb, xa, xw, xe] = neighbours(&x.v[1 - c], o, x.stride, h, off);
+        let [s, n, w, e] = sa.couplings(c, o, off);
         let (bb, d) = (&b.v[c][k..k + h], &sa.d.v[c][k..k + h]);
         for m in 0..h {
             let ax = d[m] * xc[m] + w[m] * xw[m] + e[m] * xe[m] + s[m] * xb[m] + n[m] * xa[m];
