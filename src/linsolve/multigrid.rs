@@ -993,18 +993,32 @@ impl<T: Real> Level<T> {
         self.rh = rh;
     }
 
-    /// One red-black Gauss-Seidel sweep, colour `first` first. The second colour of row j - 1
-    /// only needs the first colour of rows j - 2 .. j, so both colours are done in one pass over
-    /// the rows (the three rows in use stay in cache).
-    fn sweep(&mut self, first: usize, zero_start: bool) {
+    /// `count` red-black Gauss-Seidel sweeps, colour `first` first, in one pass over the rows
+    /// (`zero_start`: x = 0 so far). Within a sweep, the second colour of row j - 1 only needs
+    /// the first colour of rows j - 2 .. j, so both colours advance together; sweep s + 1 then
+    /// follows sweep s two rows behind, where every value it reads is final for sweep s and
+    /// none that sweep s still reads is overwritten. The same updates in the same order of
+    /// dependencies as sweep after sweep (bit-identical), but the level's operator, x and b are
+    /// streamed from memory once per pass instead of once per sweep.
+    fn sweeps(&mut self, first: usize, count: usize, zero_start: bool) {
+        const LAG: usize = 2;
         let ny = self.x.ny;
-        for j in 0..ny {
-            self.colour_row(j, first, zero_start);
-            if j > 0 {
-                self.colour_row(j - 1, 1 - first, false);
+        for t in 0..=ny + LAG * count.saturating_sub(1) {
+            for s in 0..count {
+                let Some(j) = t.checked_sub(LAG * s) else {
+                    break;
+                };
+                if j > ny {
+                    continue;
+                }
+                if j < ny {
+                    self.colour_row(j, first, zero_start && s == 0);
+                }
+                if j > 0 {
+                    self.colour_row(j - 1, 1 - first, false);
+                }
             }
         }
-        self.colour_row(ny - 1, 1 - first, false);
     }
 }
 
@@ -1069,9 +1083,7 @@ impl<T: Real> MgPc<T> {
             // any neighbour reads it, and the other colour's update reads only those. Red then
             // black before, black then red after: the two smoothers are adjoint, so the cycle is
             // symmetric.
-            for s in 0..self.sweeps {
-                lv.sweep(0, s == 0);
-            }
+            lv.sweeps(0, self.sweeps, true);
         }
         let (fine, coarse) = self.levels.split_at_mut(l + 1);
         let (f, c) = (&mut fine[l], &mut coarse[0]);
@@ -1137,9 +1149,7 @@ impl<T: Real> MgPc<T> {
                 }
             }
         }
-        for _ in 0..self.sweeps {
-            f.sweep(1, false);
-        }
+        f.sweeps(1, self.sweeps, false);
     }
 
     /// The K-cycle's coarse correction on level l: x = two flexible-CG steps on A x = b from
