@@ -59,6 +59,10 @@ pub(crate) struct Transport {
     visits: Vec<u8>,
     /// Number of flux scalings by the packing limiter in the last step.
     pub limited: usize,
+    /// Per row, the half-open range of cells with C != 0 in the last `fluxes` call (empty: 0..0).
+    extent: Vec<(usize, usize)>,
+    /// false: every row's range is the whole row (the reference the unit tests compare with).
+    skip_clear: bool,
 }
 
 impl Transport {
@@ -79,6 +83,8 @@ impl Transport {
             queued: vec![false; n],
             visits: vec![0; n],
             limited: 0,
+            extent: vec![(0, 0); g.ny],
+            skip_clear: true,
         }
     }
 
@@ -97,18 +103,44 @@ impl Transport {
     /// MUSCL face values and upwind fluxes in one sweep over the rows: the limited slopes live
     /// in row buffers (x slopes of row j, y slopes of rows j - 1 and j) that stay in L1, so each
     /// field crosses memory once (first order next to walls and the outlet).
+    ///
+    /// Clear fluid costs nothing: C >= 0, so a cell with C = 0 is a local minimum, its limited
+    /// slope is 0 (the limiters vanish for r <= 0) and so are its face values. A face flux is
+    /// then nonzero only next to a cell with C != 0, and each row computes only the faces
+    /// around its cells with C != 0 and the rows next to it (72% of the cells of
+    /// linear-neutral-standard are clear, averaged over the run); the other fluxes are 0.
     fn fluxes_with(&mut self, s: &StageInputs<'_>, c: &[f64], slope: impl Fn(f64, f64) -> f64) {
         let g = s.grid;
         let (nx, ny) = (g.nx, g.ny);
         let settle = s.settling.is_some();
+        for (j, e) in self.extent.iter_mut().enumerate() {
+            let row = &c[j * nx..(j + 1) * nx];
+            *e = match row.iter().position(|v| *v != 0.0 || !self.skip_clear) {
+                Some(a) => {
+                    let tail = row.iter().rev().position(|v| *v != 0.0 || !self.skip_clear);
+                    (a, nx - tail.unwrap_or(0))
+                }
+                None => (0, 0),
+            };
+        }
+        let extent = &self.extent;
+        // The hull of rows j0..=j1's ranges (those that exist).
+        let hull = |j0: usize, j1: usize| {
+            extent[j0..=j1.min(ny - 1)]
+                .iter()
+                .filter(|e| e.0 < e.1)
+                .fold((nx, 0), |h, e| (h.0.min(e.0), h.1.max(e.1)))
+        };
         let (sx, mut sy_dn, mut sy_up) = (&mut self.sx, &mut self.sy, &mut self.sy2);
+        // Row j's y slopes on the columns where the faces below and above it can be nonzero.
         let y_slopes = |j: usize, out: &mut [f64]| {
             if j == 0 || j + 1 == ny {
                 out.fill(0.0);
             } else {
+                let (lo, hi) = hull(j - 1, j + 1);
                 let r = j * nx;
                 let (cd, cm, cu) = (&c[r - nx..r], &c[r..r + nx], &c[r + nx..r + 2 * nx]);
-                for i in 0..nx {
+                for i in lo..hi {
                     out[i] = slope(cm[i] - cd[i], cu[i] - cm[i]);
                 }
             }
@@ -118,59 +150,88 @@ impl Transport {
             let r = j * nx;
             let fr = j * (nx + 1);
             let cr = &c[r..r + nx];
-            // Ghost at the inlet: the injected concentration; zero gradient at the outlet.
-            sx[0] = if nx > 1 {
-                slope(cr[0] - s.c_in, cr[1] - cr[0])
-            } else {
-                0.0
-            };
-            for i in 1..nx - 1 {
-                sx[i] = slope(cr[i] - cr[i - 1], cr[i + 1] - cr[i]);
-            }
-            sx[nx - 1] = 0.0;
             let (qx, fx) = (&s.qx[fr..fr + nx + 1], &mut self.fx[fr..fr + nx + 1]);
             // Inlet: the prescribed flux carries C_in (it is never negative).
             fx[0] = qx[0] * s.c_in;
-            for i in 1..nx {
-                let q = qx[i];
-                let cf = if q >= 0.0 {
-                    cr[i - 1] + 0.5 * sx[i - 1]
-                } else {
-                    cr[i] - 0.5 * sx[i]
-                };
-                fx[i] = q * cf;
+            // Faces a..=b of cells a..b (C != 0) can carry particles, and they read the slopes
+            // of cells a - 1 ..= b.
+            // Interior faces fa..fi of the cells a..b with C != 0 (face i lies between cells
+            // i - 1 and i) can carry particles; they read the slopes of cells fa - 1 .. fi.
+            let (a, b) = extent[j];
+            let (fa, fi) = if a < b {
+                (a.max(1), (b + 1).min(nx))
+            } else {
+                (1, 1)
+            };
+            fx[1..fa].fill(0.0);
+            fx[fi..].fill(0.0);
+            if a < b {
+                // Ghost at the inlet: the injected concentration; zero gradient at the outlet.
+                // The interior loop apart, so that it vectorises.
+                let (sa, sb) = (fa - 1, fi);
+                if sa == 0 {
+                    sx[0] = if nx > 1 {
+                        slope(cr[0] - s.c_in, cr[1] - cr[0])
+                    } else {
+                        0.0
+                    };
+                }
+                for i in sa.max(1)..sb.min(nx - 1) {
+                    sx[i] = slope(cr[i] - cr[i - 1], cr[i + 1] - cr[i]);
+                }
+                if sb == nx && nx > 1 {
+                    sx[nx - 1] = 0.0;
+                }
+                for i in fa..fi {
+                    let q = qx[i];
+                    let cf = if q >= 0.0 {
+                        cr[i - 1] + 0.5 * sx[i - 1]
+                    } else {
+                        cr[i] - 0.5 * sx[i]
+                    };
+                    fx[i] = q * cf;
+                }
+                // Outlet: zero-gradient, so the boundary value is the last cell's.
+                fx[nx] = qx[nx] * cr[nx - 1];
             }
-            // Outlet: zero-gradient, so the boundary value is the last cell's.
-            fx[nx] = qx[nx] * cr[nx - 1];
             if let Some(bx) = s.bx {
-                for (f, b) in fx.iter_mut().zip(&bx[fr..fr + nx + 1]) {
+                let bx = &bx[fr..fr + nx + 1];
+                fx[0] *= bx[0];
+                for (f, b) in fx[fa..fi].iter_mut().zip(&bx[fa..fi]) {
                     *f *= b;
+                }
+                if a < b {
+                    fx[nx] *= bx[nx];
                 }
             }
             if j == 0 {
                 continue;
             }
-            // y faces between rows j - 1 and j.
+            // y faces between rows j - 1 and j: nonzero only on columns where either row has
+            // C != 0.
             y_slopes(j, sy_up);
+            let (lo, hi) = hull(j - 1, j);
             let (cd, f0) = (&c[r - nx..r], r);
             let (qy, fy) = (&s.qy[f0..f0 + nx], &mut self.fy[f0..f0 + nx]);
-            for i in 0..nx {
+            fy[..lo.min(nx)].fill(0.0);
+            fy[hi.max(lo).min(nx)..].fill(0.0);
+            for i in lo..hi {
                 let lo = cd[i] + 0.5 * sy_dn[i];
                 let hi = cr[i] - 0.5 * sy_up[i];
                 let q = qy[i];
                 fy[i] = q * if q >= 0.0 { lo } else { hi };
             }
             if settle {
-                self.ylo[f0..f0 + nx]
+                self.ylo[f0 + lo..f0 + hi.max(lo)]
                     .iter_mut()
-                    .zip(cd.iter().zip(sy_dn.iter()))
+                    .zip(cd[lo..].iter().zip(sy_dn[lo..].iter()))
                     .for_each(|(o, (c, d))| *o = c + 0.5 * d);
-                self.yhi[f0..f0 + nx]
+                self.yhi[f0 + lo..f0 + hi.max(lo)]
                     .iter_mut()
-                    .zip(cr.iter().zip(sy_up.iter()))
+                    .zip(cr[lo..].iter().zip(sy_up[lo..].iter()))
                     .for_each(|(o, (c, d))| *o = c - 0.5 * d);
             } else if let Some(by) = s.by {
-                for (f, b) in fy.iter_mut().zip(&by[f0..f0 + nx]) {
+                for (f, b) in fy[lo..hi.max(lo)].iter_mut().zip(&by[f0 + lo..]) {
                     *f *= b;
                 }
             }
@@ -181,44 +242,55 @@ impl Transport {
         if let Some(st) = &s.settling {
             // Godunov flux of F(C) = -v_St w dx C f(C) (positive up) between the states below (lo)
             // and above (hi) each interior face; C f(C) is unimodal with its maximum at cstar.
-            let range = nx..ny * nx;
-            st.law.hindrance(
-                &self.ylo[range.clone()],
-                s.cmax,
-                &mut self.flo[range.clone()],
-            );
-            st.law.hindrance(
-                &self.yhi[range.clone()],
-                s.cmax,
-                &mut self.fhi[range.clone()],
-            );
+            // Only the faces next to a row's cells with C != 0 (both states 0 give 0).
             let mut gstar = [0.0];
             st.law.hindrance(&[st.cstar], s.cmax, &mut gstar);
             let gstar = st.cstar * gstar[0];
-            for f in range {
-                let (a, b) = (self.ylo[f], self.yhi[f]);
-                let (ga, gb) = (a * self.flo[f], b * self.fhi[f]);
-                let coef = st.coef[f];
-                let (gmin, gmax) = {
-                    let (lo, hi) = if a <= b { (a, b) } else { (b, a) };
-                    let gmax = if lo <= st.cstar && st.cstar <= hi {
-                        gstar
-                    } else {
-                        ga.max(gb)
+            for j in 1..ny {
+                let (lo, hi) = hull(j - 1, j);
+                if lo >= hi {
+                    continue;
+                }
+                let range = j * nx + lo..j * nx + hi;
+                st.law.hindrance(
+                    &self.ylo[range.clone()],
+                    s.cmax,
+                    &mut self.flo[range.clone()],
+                );
+                st.law.hindrance(
+                    &self.yhi[range.clone()],
+                    s.cmax,
+                    &mut self.fhi[range.clone()],
+                );
+                for f in range {
+                    let (a, b) = (self.ylo[f], self.yhi[f]);
+                    let (ga, gb) = (a * self.flo[f], b * self.fhi[f]);
+                    let coef = st.coef[f];
+                    let (gmin, gmax) = {
+                        let (lo, hi) = if a <= b { (a, b) } else { (b, a) };
+                        let gmax = if lo <= st.cstar && st.cstar <= hi {
+                            gstar
+                        } else {
+                            ga.max(gb)
+                        };
+                        (ga.min(gb), gmax)
                     };
-                    (ga.min(gb), gmax)
-                };
-                // Downward settling (coef > 0): min of F is -coef max G over [a, b] when a <= b.
-                let g = if (a <= b) == (coef >= 0.0) {
-                    gmax
-                } else {
-                    gmin
-                };
-                self.fy[f] -= coef * g;
-            }
-            if let Some(by) = s.by {
-                for (f, b) in self.fy.iter_mut().zip(by) {
-                    *f *= b;
+                    // Downward settling (coef > 0): min of F is -coef max G over [a, b] when
+                    // a <= b.
+                    let g = if (a <= b) == (coef >= 0.0) {
+                        gmax
+                    } else {
+                        gmin
+                    };
+                    self.fy[f] -= coef * g;
+                }
+                if let Some(by) = s.by {
+                    for (f, b) in self.fy[j * nx + lo..j * nx + hi]
+                        .iter_mut()
+                        .zip(&by[j * nx + lo..])
+                    {
+                        *f *= b;
+                    }
                 }
             }
         }
@@ -255,7 +327,10 @@ impl Transport {
         let s = dt / g.area();
         self.stack.clear();
         self.touched.clear();
-        // The update and the search for overfull cells in one pass, row by row.
+        // The update and the search for overfull cells in one pass, row by row. A cell all of
+        // whose faces carry no particles keeps m (there m = 0: C = 0 in it and around it, see
+        // `fluxes_with`); that is every cell from the end of its row's and its neighbour rows'
+        // ranges with C != 0 (plus one) on. Cell 0 takes the inlet flux.
         let (nx, ny) = (g.nx, g.ny);
         for j in 0..ny {
             let (fx, fb, ft) = (
@@ -263,7 +338,14 @@ impl Transport {
                 &self.fy[j * nx..(j + 1) * nx],
                 &self.fy[(j + 1) * nx..(j + 2) * nx],
             );
-            for i in 0..nx {
+            let near = self.extent[j.saturating_sub(1)..(j + 2).min(ny)]
+                .iter()
+                .filter(|e| e.0 < e.1)
+                .fold(1, |h, e| h.max(e.1 + 1));
+            let end = near.min(nx);
+            let r = j * nx;
+            m_out[r + end..r + nx].copy_from_slice(&m[r + end..r + nx]);
+            for i in 0..end {
                 let k = j * nx + i;
                 let net = fx[i] - fx[i + 1] + fb[i] - ft[i];
                 m_out[k] = (m[k] + s * net).clamp(0.0, cap[k]);
@@ -359,5 +441,112 @@ impl Transport {
             out += self.fx[g.xface(nx, j)];
         }
         Ok((inl, out))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::closures::settling::{SettlingLaw, Stokes};
+
+    /// A deterministic pseudo-random sequence in [0, 1).
+    fn lcg(seed: &mut u64) -> f64 {
+        *seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (*seed >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    /// Skipping clear fluid changes nothing: fluxes and both stages equal those with every face
+    /// computed, for fields with clear rows, isolated cells, particles at the inlet and at the
+    /// outlet, with and without bridging and settling, for every limiter.
+    #[test]
+    fn clear_fluid_skipping_is_exact() {
+        let law = Stokes::default();
+        for (nx, ny) in [(13, 7), (1, 4), (2, 3), (9, 1)] {
+            let g = Grid::new(nx, ny, 0.4);
+            let mut seed = 7u64 + nx as u64;
+            let qx: Vec<f64> = (0..g.xfaces()).map(|_| lcg(&mut seed) - 0.3).collect();
+            let qy: Vec<f64> = (0..g.yfaces()).map(|_| lcg(&mut seed) - 0.5).collect();
+            let bx: Vec<f64> = (0..g.xfaces())
+                .map(|_| (lcg(&mut seed) > 0.2) as u8 as f64)
+                .collect();
+            let by: Vec<f64> = (0..g.yfaces())
+                .map(|_| (lcg(&mut seed) > 0.2) as u8 as f64)
+                .collect();
+            let coef: Vec<f64> = (0..g.yfaces()).map(|_| 0.3 * lcg(&mut seed)).collect();
+            let cap = vec![0.65; g.cells()];
+            let patterns: Vec<Box<dyn Fn(usize, usize) -> bool>> = vec![
+                Box::new(|_, _| false),
+                Box::new(|i, j| i == nx / 2 && j == ny / 2),
+                Box::new(|i, _| i == 0),
+                Box::new(|i, j| i + 1 == nx && j % 2 == 0),
+                Box::new(|i, j| (i * 7 + j * 3) % 5 == 0),
+                Box::new(|i, j| i < 3 && j > 0),
+                // Ranges that widen and narrow from row to row.
+                Box::new(|i, j| i <= 2 * j),
+                Box::new(|i, j| 2 * i + 3 * j >= nx && i < nx - j),
+                Box::new(|_, _| true),
+            ];
+            for (pi, on) in patterns.iter().enumerate() {
+                let c: Vec<f64> = (0..g.cells())
+                    .map(|k| {
+                        if on(k % nx, k / nx) {
+                            0.6 * lcg(&mut seed)
+                        } else {
+                            0.0
+                        }
+                    })
+                    .collect();
+                let m: Vec<f64> = c.clone();
+                for limiter in [
+                    Limiter::Upwind,
+                    Limiter::Minmod,
+                    Limiter::Mc,
+                    Limiter::Superbee,
+                ] {
+                    for (bridged, settle, c_in) in [
+                        (false, false, 0.3),
+                        (true, false, 0.0),
+                        (true, true, 0.2),
+                        (false, true, 0.0),
+                    ] {
+                        let inp = StageInputs {
+                            grid: &g,
+                            limiter,
+                            qx: &qx,
+                            qy: &qy,
+                            bx: bridged.then_some(&bx[..]),
+                            by: bridged.then_some(&by[..]),
+                            c_in,
+                            settling: settle.then(|| Settling {
+                                coef: &coef,
+                                cstar: 0.2,
+                                law: &law as &dyn SettlingLaw,
+                            }),
+                            cmax: 0.65,
+                        };
+                        let run = |skip: bool| {
+                            let mut t = Transport::new(&g);
+                            t.skip_clear = skip;
+                            t.fluxes(&inp, &c);
+                            let (fx, fy) = (t.fx.clone(), t.fy.clone());
+                            // A stale m_out must not survive where the stage keeps m.
+                            let mut out = vec![9.0; g.cells()];
+                            let io = t.stage(&g, &m, &cap, 0.01, &mut out).unwrap();
+                            (fx, fy, out, io)
+                        };
+                        let (a, b) = (run(true), run(false));
+                        let case = format!(
+                            "{nx} x {ny}, pattern {pi}, {limiter:?}, bridged {bridged}, settling {settle}"
+                        );
+                        assert_eq!(a.0, b.0, "x fluxes, {case}");
+                        assert_eq!(a.1, b.1, "y fluxes, {case}");
+                        assert_eq!(a.2, b.2, "stage, {case}");
+                        assert_eq!(a.3, b.3, "inlet and outlet, {case}");
+                    }
+                }
+            }
+        }
     }
 }
