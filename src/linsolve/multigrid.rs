@@ -748,6 +748,19 @@ struct SplitStencil<T> {
     n: Split<T>,
 }
 
+/// One colour's Gauss-Seidel update of a row: x = (b - couplings . neighbours) / d, inputs
+/// [b, 1 / d, s, n, w, e couplings, s, n, w, e neighbours], all of out's length.
+#[inline(always)]
+fn gs_kernel<T: Real>(out: &mut [T], [b, inv, s, n, w, e, xb, xa, xw, xe]: [&[T]; 10]) {
+    let h = out.len();
+    let (b, inv, s, n, w, e) = (&b[..h], &inv[..h], &s[..h], &n[..h], &w[..h], &e[..h]);
+    let (xb, xa, xw, xe) = (&xb[..h], &xa[..h], &xw[..h], &xe[..h]);
+    for m in 0..h {
+        let t = b[m] - s[m] * xb[m] - n[m] * xa[m];
+        out[m] = (t - (w[m] * xw[m] + e[m] * xe[m])) * inv[m];
+    }
+}
+
 /// The other colour's neighbours of the h cells of a row starting at `o` in a padded vector of
 /// row stride `st`: south, north, west, east. The west neighbour of cell m is the other
 /// colour's m - 1 on rows whose cells sit on even i (`off` = 0), m otherwise; the east one m or
@@ -933,9 +946,16 @@ impl<T: Real> Level<T> {
         let off = (j + c) % 2;
         let [xb, xa, xw, xe] = neighbours(xo, o, self.x.stride, h, off);
         let [s, n, w, e] = sa.couplings(c, o, off);
-        for m in 0..h {
-            let t = b[m] - s[m] * xb[m] - n[m] * xa[m];
-            out[m] = (t - (w[m] * xw[m] + e[m] * xe[m])) * inv[m];
+        let ins = [b, inv, s, n, w, e, xb, xa, xw, xe];
+        // The multiples of eight, then the last eight cells again (recomputing a cell is
+        // idempotent: its inputs are all of the other colour). Rows of 5-151 cells on the paper
+        // grids' levels would otherwise end in a scalar tail of up to seven cells.
+        let h8 = h - h % 8;
+        if h8 == h || h < 8 {
+            gs_kernel(out, ins);
+        } else {
+            gs_kernel(&mut out[..h8], ins.map(|v| &v[..h8]));
+            gs_kernel(&mut out[h - 8..], ins.map(|v| &v[h - 8..]));
         }
     }
 
