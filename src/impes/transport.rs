@@ -153,8 +153,6 @@ impl Transport {
             let (qx, fx) = (&s.qx[fr..fr + nx + 1], &mut self.fx[fr..fr + nx + 1]);
             // Inlet: the prescribed flux carries C_in (it is never negative).
             fx[0] = qx[0] * s.c_in;
-            // Faces a..=b of cells a..b (C != 0) can carry particles, and they read the slopes
-            // of cells a - 1 ..= b.
             // Interior faces fa..fi of the cells a..b with C != 0 (face i lies between cells
             // i - 1 and i) can carry particles; they read the slopes of cells fa - 1 .. fi.
             let (a, b) = extent[j];
@@ -313,7 +311,9 @@ impl Transport {
     /// `MAX_VISITS` times (a circulation loop converging geometrically) has its inflow closed
     /// entirely, which ends the loop: with no inflow it can only lose particles. Values are
     /// clipped to [0, cap] only at round-off level (any clipped mass shows in the mass balance).
-    /// Returns the (inlet, outlet) particle fluxes of the stage.
+    /// Returns the (inlet, outlet) particle fluxes of the stage. `m` must be the particle
+    /// volume of the concentration last passed to [`Transport::fluxes`] (the rows' clear ranges
+    /// come from it).
     pub fn stage(
         &mut self,
         g: &Grid,
@@ -459,7 +459,8 @@ mod tests {
 
     /// Skipping clear fluid changes nothing: fluxes and both stages equal those with every face
     /// computed, for fields with clear rows, isolated cells, particles at the inlet and at the
-    /// outlet, with and without bridging and settling, for every limiter.
+    /// outlet, with and without bridging and settling, for every limiter, after a field with
+    /// particles everywhere has filled the buffers.
     #[test]
     fn clear_fluid_skipping_is_exact() {
         let law = Stokes::default();
@@ -476,6 +477,7 @@ mod tests {
                 .collect();
             let coef: Vec<f64> = (0..g.yfaces()).map(|_| 0.3 * lcg(&mut seed)).collect();
             let cap = vec![0.65; g.cells()];
+            let dense: Vec<f64> = (0..g.cells()).map(|_| 0.6 * lcg(&mut seed)).collect();
             let patterns: Vec<Box<dyn Fn(usize, usize) -> bool>> = vec![
                 Box::new(|_, _| false),
                 Box::new(|i, j| i == nx / 2 && j == ny / 2),
@@ -502,6 +504,7 @@ mod tests {
                 for limiter in [
                     Limiter::Upwind,
                     Limiter::Minmod,
+                    Limiter::VanLeer,
                     Limiter::Mc,
                     Limiter::Superbee,
                 ] {
@@ -529,6 +532,9 @@ mod tests {
                         let run = |skip: bool| {
                             let mut t = Transport::new(&g);
                             t.skip_clear = skip;
+                            // A field with particles everywhere first: what its fluxes leave
+                            // in the buffers must not survive where c is clear.
+                            t.fluxes(&inp, &dense);
                             t.fluxes(&inp, &c);
                             let (fx, fy) = (t.fx.clone(), t.fy.clone());
                             // A stale m_out must not survive where the stage keeps m.
