@@ -2,29 +2,12 @@
 //! full IMPES step. Run with `cargo bench -p proppant --bench pressure`.
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use proppant::grid::Grid;
-use proppant::impes::pressure::system_without_gravity;
 use proppant::linsolve::CsrMatrix;
 
-/// The clean matrix (linear channel, C = 0) or the packed one: a band of cells at the packed-bed
-/// mobility across the whole section (1e6 contrast near the bridging line).
+/// The clean matrix (linear channel, C = 0) or the packed one (1e6 contrast near the bridging
+/// line): [`proppant::solvers_study::model_system`].
 fn matrix(nx: usize, ny: usize, packed: bool) -> (CsrMatrix, Vec<f64>) {
-    let g = Grid::new(nx, ny, 0.2);
-    let (xc, _) = g.cell_centres();
-    let mob: Vec<f64> = xc
-        .iter()
-        .map(|&x| {
-            let w = 1.0 - 0.7 * x;
-            if packed && (0.65..0.714).contains(&x) {
-                w * 2.26e-5 / 1e2
-            } else {
-                w * w * w / 12.0
-            }
-        })
-        .collect();
-    let inlet = vec![g.dy; ny];
-    let (a, b) = system_without_gravity(&g, &mob, &inlet, None);
-    (a, b)
+    proppant::solvers_study::model_system(nx, ny, packed)
 }
 
 fn solvers(c: &mut Criterion) {
