@@ -2,13 +2,9 @@
 //! full IMPES step. Run with `cargo bench -p proppant --bench pressure`.
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use proppant::linsolve::CsrMatrix;
-
-/// The clean matrix (linear channel, C = 0) or the packed one (1e6 contrast near the bridging
-/// line): [`proppant::solvers_study::model_system`].
-fn matrix(nx: usize, ny: usize, packed: bool) -> (CsrMatrix, Vec<f64>) {
-    proppant::solvers_study::model_system(nx, ny, packed)
-}
+// The clean matrix (linear channel, C = 0) and the packed one (1e6 contrast near the bridging
+// line).
+use proppant::solvers_study::model_system as matrix;
 
 fn solvers(c: &mut Criterion) {
     for (nx, ny) in [(301, 101), (1201, 401)] {

@@ -115,22 +115,20 @@ impl Transport {
         let settle = s.settling.is_some();
         for (j, e) in self.extent.iter_mut().enumerate() {
             let row = &c[j * nx..(j + 1) * nx];
-            *e = match row.iter().position(|v| *v != 0.0 || !self.skip_clear) {
-                Some(a) => {
-                    let tail = row.iter().rev().position(|v| *v != 0.0 || !self.skip_clear);
-                    (a, nx - tail.unwrap_or(0))
+            *e = if !self.skip_clear {
+                (0, nx)
+            } else {
+                match row.iter().position(|v| *v != 0.0) {
+                    Some(a) => (
+                        a,
+                        nx - row.iter().rev().position(|v| *v != 0.0).unwrap_or(0),
+                    ),
+                    None => (0, 0),
                 }
-                None => (0, 0),
             };
         }
         let extent = &self.extent;
-        // The hull of rows j0..=j1's ranges (those that exist).
-        let hull = |j0: usize, j1: usize| {
-            extent[j0..=j1.min(ny - 1)]
-                .iter()
-                .filter(|e| e.0 < e.1)
-                .fold((nx, 0), |h, e| (h.0.min(e.0), h.1.max(e.1)))
-        };
+        let hull = |j0: usize, j1: usize| rows_hull(extent, j0, j1, nx);
         let (sx, mut sy_dn, mut sy_up) = (&mut self.sx, &mut self.sy, &mut self.sy2);
         // Row j's y slopes on the columns where the faces below and above it can be nonzero.
         let y_slopes = |j: usize, out: &mut [f64]| {
@@ -338,11 +336,7 @@ impl Transport {
                 &self.fy[j * nx..(j + 1) * nx],
                 &self.fy[(j + 1) * nx..(j + 2) * nx],
             );
-            let near = self.extent[j.saturating_sub(1)..(j + 2).min(ny)]
-                .iter()
-                .filter(|e| e.0 < e.1)
-                .fold(1, |h, e| h.max(e.1 + 1));
-            let end = near.min(nx);
+            let end = (rows_hull(&self.extent, j.saturating_sub(1), j + 1, nx).1 + 1).min(nx);
             let r = j * nx;
             m_out[r + end..r + nx].copy_from_slice(&m[r + end..r + nx]);
             for i in 0..end {
@@ -442,6 +436,15 @@ impl Transport {
         }
         Ok((inl, out))
     }
+}
+
+/// The hull of the non-empty ranges of rows j0..=j1 (rows past the last ignored); (nx, 0) if
+/// all are empty.
+fn rows_hull(extent: &[(usize, usize)], j0: usize, j1: usize, nx: usize) -> (usize, usize) {
+    extent[j0..=j1.min(extent.len() - 1)]
+        .iter()
+        .filter(|e| e.0 < e.1)
+        .fold((nx, 0), |h, e| (h.0.min(e.0), h.1.max(e.1)))
 }
 
 #[cfg(test)]

@@ -779,13 +779,10 @@ impl<T: Real> SplitStencil<T> {
     /// offset o, `off` as for [`neighbours`]).
     fn couplings(&self, c: usize, o: usize, off: usize) -> [&[T]; 4] {
         let (st, h) = (self.e.stride, self.e.h());
-        let (eo, no) = (&self.e.v[1 - c], &self.n.v[1 - c]);
-        [
-            &no[o - st..o - st + h],
-            &self.n.v[c][o..o + h],
-            &eo[o + off - 1..o + off - 1 + h],
-            &self.e.v[c][o..o + h],
-        ]
+        // The south neighbours' north couplings and the west neighbours' east ones.
+        let [s, ..] = neighbours(&self.n.v[1 - c], o, st, h, off);
+        let [_, _, w, _] = neighbours(&self.e.v[1 - c], o, st, h, off);
+        [s, &self.n.v[c][o..o + h], w, &self.e.v[c][o..o + h]]
     }
 
     fn new(nx: usize, ny: usize) -> Self {
