@@ -162,6 +162,9 @@ enum VaryArg {
     Solver,
     /// The adaptive pressure update's `numerics.pressure_tol`.
     Pressure,
+    /// The transport's Runge-Kutta stages `numerics.stages` (8, 6, 4, 3, 2; reference: 2 stages
+    /// at a quarter of the Courant number).
+    Stages,
 }
 
 #[derive(Debug, Clone, Copy, clap::ValueEnum)]
@@ -321,6 +324,7 @@ where
                 VaryArg::Limiter => Vary::Limiter,
                 VaryArg::Solver => Vary::Solver,
                 VaryArg::Pressure => Vary::Pressure,
+                VaryArg::Stages => Vary::Stages,
             };
             if !(2..=8).contains(&levels) {
                 bail!("--levels: expected 2 to 8, got {levels}");

@@ -111,6 +111,9 @@ pub struct StepInfo {
 /// Highest `numerics.guess_order` (the Lagrange weights live in a fixed array).
 pub const MAX_GUESS_ORDER: usize = 5;
 
+/// Largest number of stages of the transport's SSPRK(s,2) (`numerics.stages`).
+pub const MAX_STAGES: usize = 16;
+
 struct Guess {
     /// Earlier solutions, newest first (`order` buffers), and the times of the current one and
     /// of them.
@@ -1036,7 +1039,8 @@ impl<'s> Simulation<'s> {
         if self.bridging_dep == Dependence::Flow {
             self.update_bridging();
         }
-        let dt = self.stable_dt().min(dt_max);
+        // SSPRK(s,2) takes s - 1 Euler steps of the bound per step (see `advance`).
+        let dt = (self.stable_dt() * (self.scene.numerics.stages - 1) as f64).min(dt_max);
         if !(dt.is_finite() && dt > 0.0) {
             return Err(run_err(
                 self.time,
@@ -1083,37 +1087,53 @@ impl<'s> Simulation<'s> {
             cmax: sc.particles.max_concentration,
         };
         let tr = &mut self.transport;
-        let err = |msg: String| run_err(self.time, self.step, msg);
         tr.limited = 0;
-        // Stage 1: m1 = m + dt L(C).
-        tr.fluxes(&inp, &self.c);
-        let (in1, out1) = tr
-            .stage(&self.grid, &self.m, &self.cap, dt, &mut self.m1)
-            .map_err(err)?;
-        for ((c, m), w) in self.c1.iter_mut().zip(&self.m1).zip(&self.w) {
-            *c = m / w;
+        // SSPRK(s,2) (Ketcheson, SIAM J. Sci. Comput. 30, 2008): y_0 = m,
+        // y_i = y_(i-1) + h L(y_(i-1)) with h = dt / (s - 1), and
+        // m_new = (m + (s - 1) (y_(s-1) + h L(y_(s-1)))) / s. Every stage is an Euler step of
+        // h, within the bound, and m_new a convex combination of m and Euler steps: the bound
+        // carries over with dt = (s - 1) h. s = 2 is Heun.
+        let stages = sc.numerics.stages;
+        let h = dt / (stages - 1) as f64;
+        let (mut inl, mut out) = (0.0, 0.0);
+        for i in 0..stages {
+            let (inp_m, out_m) = if i == 0 {
+                tr.fluxes(&inp, &self.c);
+                (&self.m, &mut self.m1)
+            } else {
+                tr.fluxes(&inp, &self.c1);
+                (&self.m1, &mut self.m2)
+            };
+            let (a, b) = tr
+                .stage(&self.grid, inp_m, &self.cap, h, out_m)
+                .map_err(|msg| run_err(self.time, self.step, msg))?;
+            (inl, out) = (inl + a, out + b);
+            if i > 0 {
+                std::mem::swap(&mut self.m1, &mut self.m2);
+            }
+            if i + 1 < stages {
+                for ((c, m), w) in self.c1.iter_mut().zip(&self.m1).zip(&self.w) {
+                    *c = m / w;
+                }
+            }
         }
-        // Stage 2: m = (m + (m1 + dt L(C1))) / 2.
-        tr.fluxes(&inp, &self.c1);
-        let (in2, out2) = tr
-            .stage(&self.grid, &self.m1, &self.cap, dt, &mut self.m2)
-            .map_err(|m| run_err(self.time, self.step, m))?;
         self.limited_fluxes += tr.limited;
         let cmax = sc.particles.max_concentration;
+        let (k, inv) = ((stages - 1) as f64, 1.0 / stages as f64);
         let cells = self
             .m
             .iter_mut()
-            .zip(&self.m2)
+            .zip(&self.m1)
             .zip(&mut self.c)
             .zip(&self.w);
-        for (((m, m2), c), w) in cells {
-            *m = 0.5 * (*m + m2);
+        for (((m, y), c), w) in cells {
+            *m = inv * (*m + k * y);
             *c = (*m / w).min(cmax);
         }
         // In four lanes: a single running sum would serialise this loop (and did the one above).
         let total = lane_sum(&self.m);
-        self.mass.injected += 0.5 * dt * (in1 + in2);
-        self.mass.outflow += 0.5 * dt * (out1 + out2);
+        self.mass.injected += dt / stages as f64 * inl;
+        self.mass.outflow += dt / stages as f64 * out;
         self.mass.stored = total * self.grid.area();
         // A NaN in m makes the sum NaN (min() would hide it in C).
         if !total.is_finite() {

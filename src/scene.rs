@@ -191,6 +191,16 @@ pub struct Numerics {
     /// to its tolerance from any guess.
     #[serde(default = "d_guess_order")]
     pub guess_order: usize,
+    /// Stages s of the SSP Runge-Kutta method SSPRK(s,2) (2 to `impes::MAX_STAGES`; 2 = Heun,
+    /// SSP-RK2). Second order for every s; its SSP coefficient s - 1 lets the step be s - 1
+    /// times the Euler bound at s flux evaluations, so larger s means fewer pressure solves per
+    /// simulated second (the fluxes stay frozen over the longer step: see `study --vary stages`).
+    #[serde(default = "d_stages")]
+    pub stages: usize,
+}
+
+fn d_stages() -> usize {
+    2
 }
 
 fn d_guess_order() -> usize {
@@ -208,6 +218,7 @@ impl Default for Numerics {
             max_steps: d_max_steps(),
             pressure_tol: 0.0,
             guess_order: d_guess_order(),
+            stages: d_stages(),
         }
     }
 }
@@ -562,6 +573,17 @@ impl Scene {
                     "expected an integer in 0..={}, got {}",
                     crate::impes::MAX_GUESS_ORDER,
                     n.guess_order
+                ),
+            )
+            .into());
+        }
+        if !(2..=crate::impes::MAX_STAGES).contains(&n.stages) {
+            return Err(ParamError::new(
+                "numerics.stages",
+                format!(
+                    "expected an integer in 2..={}, got {}",
+                    crate::impes::MAX_STAGES,
+                    n.stages
                 ),
             )
             .into());

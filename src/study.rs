@@ -26,6 +26,9 @@ pub enum Vary {
     /// The adaptive pressure update: `numerics.pressure_tol` from 1e-1 down by 10 per level,
     /// then 0 (a solve every step, the reference).
     Pressure,
+    /// The stages of the transport's SSPRK(s,2) (`numerics.stages`): the last `levels` of 8, 6,
+    /// 4, 3, 2, then the reference: 2 stages at a quarter of the Courant number.
+    Stages,
 }
 
 /// One level's result.
@@ -135,6 +138,23 @@ pub fn run(
             runs.push((
                 "pressure_tol=0".into(),
                 with(vec!["numerics.pressure_tol=0".into()]),
+            ));
+        }
+        Vary::Stages => {
+            let all = [8usize, 6, 4, 3, 2];
+            for st in &all[all.len() - levels.min(all.len())..] {
+                runs.push((
+                    format!("stages={st}"),
+                    with(vec![format!("numerics.stages={st}")]),
+                ));
+            }
+            let c = scene.numerics.cfl / 4.0;
+            runs.push((
+                format!("stages=2, cfl={c}"),
+                with(vec![
+                    "numerics.stages=2".into(),
+                    format!("numerics.cfl={c}"),
+                ]),
             ));
         }
         Vary::Limiter => {

@@ -45,6 +45,36 @@ fn all_paper_scenes_conserve_mass_and_stay_bounded() {
     }
 }
 
+/// The SSP argument for SSPRK(s,2) at s - 1 times the Euler bound: bounded, conservative runs of
+/// the hardest paper scenes (packing, slumping sand, the velocity window) with 6 stages, and the
+/// injection near packing with 4.
+#[test]
+fn more_stages_stay_bounded_and_conservative() {
+    for name in [
+        "linear-sand-standard",
+        "linear-sand-dynamic",
+        "elliptic-sand-standard",
+        "elliptic-neutral-dynamic",
+    ] {
+        let s = paper(name, &["numerics.stages=6"]);
+        let mut sim = Simulation::new(&s).unwrap();
+        sim.run(&mut Quiet).unwrap();
+        check(&sim, &format!("{name}, 6 stages"));
+    }
+    let s = paper(
+        "linear-neutral-standard",
+        &[
+            "injection.concentration=0.6",
+            "injection.duration=3000.0",
+            "numerics.stages=4",
+        ],
+    );
+    let mut sim = Simulation::new(&s).unwrap();
+    sim.run(&mut Quiet).unwrap();
+    check(&sim, "C_in = 0.6, 4 stages");
+    assert!(sim.packed_area_fraction() > 0.0);
+}
+
 #[test]
 fn injection_near_packing() {
     let s = paper(

@@ -152,16 +152,21 @@ fn uniform_channel(nx: usize, extra: &[&str]) -> proppant::scene::Scene {
 }
 
 /// A step of C_in entering a clean uniform channel: no new extrema, C in [0, C_in], the profile
-/// stays monotone along x (total variation = C_in) with every limiter.
+/// stays monotone along x (total variation = C_in) with every limiter, for SSPRK(s,2) with 2, 4
+/// and 8 stages (steps of s - 1 times the Euler bound: the SSP property, not the bound, is tested).
 #[test]
 fn step_profile_is_tvd_for_every_limiter() {
-    for lim in proppant::scene::Limiter::ALL {
+    for (lim, stages) in proppant::scene::Limiter::ALL
+        .into_iter()
+        .flat_map(|l| [2, 4, 8].map(|s| (l, s)))
+    {
         let s = uniform_channel(
             100,
             &[
                 "injection.concentration=0.3",
                 "injection.duration=2000.0",
                 &format!("numerics.limiter={}", lim.name()),
+                &format!("numerics.stages={stages}"),
             ],
         );
         let mut sim = Simulation::new(&s).unwrap();
@@ -172,7 +177,7 @@ fn step_profile_is_tvd_for_every_limiter() {
             assert!(
                 row.iter()
                     .all(|&c| (0.0..=0.3 * (1.0 + 1e-12)).contains(&c)),
-                "{lim:?}: out of [0, C_in]"
+                "{lim:?}, {stages} stages: out of [0, C_in]"
             );
             // Monotone (up to round-off) means no new extrema.
             let worst = row
@@ -182,19 +187,22 @@ fn step_profile_is_tvd_for_every_limiter() {
                 .fold((f64::MIN, 0), |a, b| if b.0 > a.0 { b } else { a });
             assert!(
                 worst.0 <= 1e-13,
-                "{lim:?}: not monotone, rises by {} at cell {}: {:?}",
+                "{lim:?}, {stages} stages: not monotone, rises by {} at cell {}: {:?}",
                 worst.0,
                 worst.1,
                 &row[worst.1.saturating_sub(3)..(worst.1 + 4).min(nx)]
             );
             let tv: f64 =
                 row.windows(2).map(|p| (p[1] - p[0]).abs()).sum::<f64>() + (0.3 - row[0]).abs();
-            assert!(tv <= 0.3 * (1.0 + 1e-12), "{lim:?}: TV {tv}");
+            assert!(
+                tv <= 0.3 * (1.0 + 1e-12),
+                "{lim:?}, {stages} stages: TV {tv}"
+            );
         }
         // The front has reached x = 0.5 (t = 0.5 with u = 1).
         assert!(
             sim.c[nx / 2 - 5] > 0.2 && sim.c[nx / 2 + 5] < 0.1,
-            "{lim:?}"
+            "{lim:?}, {stages} stages"
         );
     }
 }
@@ -262,4 +270,60 @@ fn smooth_profile_converges_at_second_order() {
         p.last().copied().unwrap_or(0.0) >= 1.8,
         "errors {errs:?}, orders {p:?}"
     );
+}
+
+/// SSPRK(s,2) is second order in time: on a fixed grid (the first-order upwind reconstruction,
+/// a linear semi-discretisation, so no limiter switches), halving the Courant number divides the
+/// error against a run at 1/64 of the coarsest step by 4. The reference's own error is 1/256 of
+/// the finest level's (second order), so the observed order is 2 to within 0.01 if the
+/// coefficients are right; a wrong combination weight or stage step gives order 1 (or no
+/// convergence). Measured: 1.97-2.00 for s = 2, 3, 4, 6.
+#[test]
+fn ssprk_stages_are_second_order_in_time() {
+    let bump = |x: f64| {
+        if (0.1..0.5).contains(&x) {
+            0.05 * (std::f64::consts::PI * (x - 0.1) / 0.4).sin().powi(4)
+        } else {
+            0.0
+        }
+    };
+    let run = |stages: usize, cfl: f64| -> Vec<f64> {
+        let s = uniform_channel(
+            200,
+            &[
+                "injection.concentration=0.0",
+                "numerics.limiter=upwind",
+                "numerics.end_time=1200.0",
+                &format!("numerics.cfl={cfl}"),
+                &format!("numerics.stages={stages}"),
+            ],
+        );
+        let mut sim = Simulation::new(&s).unwrap();
+        let (xc, _) = sim.grid.cell_centres();
+        let c0: Vec<f64> = xc.iter().map(|&x| bump(x)).collect();
+        sim.set_concentration(&c0).unwrap();
+        sim.run(&mut Quiet).unwrap();
+        assert!((sim.time - 0.3).abs() < 1e-12);
+        sim.c.clone()
+    };
+    let reference = run(2, 0.8 / 64.0);
+    for stages in [2, 3, 4, 6] {
+        let cfls = [0.8, 0.4, 0.2];
+        let errs: Vec<f64> = cfls
+            .iter()
+            .map(|&cfl| {
+                let c = run(stages, cfl);
+                c.iter()
+                    .zip(&reference)
+                    .map(|(a, b)| (a - b).abs())
+                    .sum::<f64>()
+                    / c.len() as f64
+            })
+            .collect();
+        let p = observed_orders(&cfls, &errs);
+        assert!(
+            p.iter().all(|&p| (1.95..=2.05).contains(&p)),
+            "{stages} stages: errors {errs:?}, orders {p:?}"
+        );
+    }
 }
