@@ -748,11 +748,27 @@ struct SplitStencil<T> {
     n: Split<T>,
 }
 
-/// One colour's Gauss-Seidel update of a row: x = (b - couplings . neighbours) / d, inputs
-/// [b, 1 / d, s, n, w, e couplings, s, n, w, e neighbours], all of out's length.
+/// One colour's Gauss-Seidel update of cells lo..hi of a row: x = (b - couplings .
+/// neighbours) / d, inputs [b, 1 / d, s, n, w, e couplings, s, n, w, e neighbours]. The range is
+/// sliced here rather than by the caller with `array::map`, which the compiler did not always
+/// inline (a build where it did not spent 9% more time in the solve).
 #[inline(always)]
-fn gs_kernel<T: Real>(out: &mut [T], [b, inv, s, n, w, e, xb, xa, xw, xe]: [&[T]; 10]) {
+fn gs_kernel<T: Real>(
+    out: &mut [T],
+    [b, inv, s, n, w, e, xb, xa, xw, xe]: [&[T]; 10],
+    lo: usize,
+    hi: usize,
+) {
+    let out = &mut out[lo..hi];
     let h = out.len();
+    let (b, inv, s, n, w) = (&b[lo..hi], &inv[lo..hi], &s[lo..hi], &n[lo..hi], &w[lo..hi]);
+    let (e, xb, xa, xw, xe) = (
+        &e[lo..hi],
+        &xb[lo..hi],
+        &xa[lo..hi],
+        &xw[lo..hi],
+        &xe[lo..hi],
+    );
     let (b, inv, s, n, w, e) = (&b[..h], &inv[..h], &s[..h], &n[..h], &w[..h], &e[..h]);
     let (xb, xa, xw, xe) = (&xb[..h], &xa[..h], &xw[..h], &xe[..h]);
     for m in 0..h {
@@ -764,7 +780,9 @@ fn gs_kernel<T: Real>(out: &mut [T], [b, inv, s, n, w, e, xb, xa, xw, xe]: [&[T]
 /// The other colour's neighbours of the h cells of a row starting at `o` in a padded vector of
 /// row stride `st`: south, north, west, east. The west neighbour of cell m is the other
 /// colour's m - 1 on rows whose cells sit on even i (`off` = 0), m otherwise; the east one m or
-/// m + 1 (the pads hold the walls' zeros).
+/// m + 1 (the pads hold the walls' zeros). Always inlined, as `couplings`: the sweeps' kernels
+/// need the slices' lengths visible to drop their bounds checks.
+#[inline(always)]
 fn neighbours<T>(xo: &[T], o: usize, st: usize, h: usize, off: usize) -> [&[T]; 4] {
     [
         &xo[o - st..o - st + h],
@@ -777,6 +795,7 @@ fn neighbours<T>(xo: &[T], o: usize, st: usize, h: usize, off: usize) -> [&[T]; 
 impl<T: Real> SplitStencil<T> {
     /// Colour c's south, north, west and east couplings of the h cells of row j (padded
     /// offset o, `off` as for [`neighbours`]).
+    #[inline(always)]
     fn couplings(&self, c: usize, o: usize, off: usize) -> [&[T]; 4] {
         let (st, h) = (self.e.stride, self.e.h());
         // The south neighbours' north couplings and the west neighbours' east ones.
@@ -949,10 +968,10 @@ impl<T: Real> Level<T> {
         // grids' levels would otherwise end in a scalar tail of up to seven cells.
         let h8 = h - h % 8;
         if h8 == h || h < 8 {
-            gs_kernel(out, ins);
+            gs_kernel(out, ins, 0, h);
         } else {
-            gs_kernel(&mut out[..h8], ins.map(|v| &v[..h8]));
-            gs_kernel(&mut out[h - 8..], ins.map(|v| &v[h - 8..]));
+            gs_kernel(out, ins, 0, h8);
+            gs_kernel(out, ins, h - 8, h);
         }
     }
 
