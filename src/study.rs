@@ -150,7 +150,7 @@ pub fn run(
             }
             let c = scene.numerics.cfl / 4.0;
             runs.push((
-                format!("stages=2, cfl={c}"),
+                format!("stages=2 cfl={c}"),
                 with(vec![
                     "numerics.stages=2".into(),
                     format!("numerics.cfl={c}"),
