@@ -240,7 +240,7 @@ fn run_with_error_estimate_reports_it() {
         "--quiet",
         "--estimate-error",
         "--set",
-        "grid.nx=40",
+        "grid.nx=80",
         "--set",
         "grid.ny=8",
         "--set",
@@ -343,6 +343,36 @@ fn study_of_the_clean_channel_shows_second_order() {
         "{text}"
     );
     assert!(cli(&["study", p.to_str().unwrap(), "--levels", "1"]).is_err());
+    // Stages 4, 3, 2 and the reference (2 stages at a quarter of the Courant number): a step is
+    // s - 1 Euler bounds, so the steps fall as 1 / (s - 1) (the last step of each run is cut to
+    // the end time: +-1); every CSV row has the header's eight fields.
+    cli(&[
+        "study",
+        p.to_str().unwrap(),
+        "--vary",
+        "stages",
+        "--levels",
+        "3",
+        "--set",
+        "grid.nx=80",
+        "--set",
+        "grid.ny=8",
+        "--set",
+        "injection.duration=1200.0",
+        "--out",
+        out.to_str().unwrap(),
+    ])
+    .unwrap();
+    let csv = std::fs::read_to_string(out.join("study_base_stages.csv")).unwrap();
+    let rows: Vec<Vec<&str>> = csv.lines().map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), 5, "{csv}");
+    assert!(rows.iter().all(|r| r.len() == 8), "{csv}");
+    let steps: Vec<f64> = rows[1..].iter().map(|r| r[2].parse().unwrap()).collect();
+    let (s4, s3, s2, reference) = (steps[0], steps[1], steps[2], steps[3]);
+    assert!(s4 >= 20.0, "too few steps to tell: {csv}");
+    assert!((s2 - 2.0 * s3).abs() <= 2.0, "{csv}");
+    assert!((s2 - 3.0 * s4).abs() <= 3.0, "{csv}");
+    assert!((reference - 4.0 * s2).abs() <= 4.0, "{csv}");
     let _ = std::fs::remove_dir_all(&out);
 }
 
