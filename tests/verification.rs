@@ -207,17 +207,19 @@ fn step_profile_is_tvd_for_every_limiter() {
     }
 }
 
+/// A smooth (C^3) bump of height 0.05 on x in (0.1, 0.5).
+fn bump(x: f64) -> f64 {
+    if (0.1..0.5).contains(&x) {
+        0.05 * (std::f64::consts::PI * (x - 0.1) / 0.4).sin().powi(4)
+    } else {
+        0.0
+    }
+}
+
 /// A smooth bump advected by u = 1 for t = 0.3 converges in L1 at order >= 1.8 (MUSCL with a
 /// limiter loses a little at the extremum, so 2 is not expected exactly).
 #[test]
 fn smooth_profile_converges_at_second_order() {
-    let bump = |x: f64| {
-        if (0.1..0.5).contains(&x) {
-            0.05 * (std::f64::consts::PI * (x - 0.1) / 0.4).sin().powi(4)
-        } else {
-            0.0
-        }
-    };
     let mut errs = Vec::new();
     let mut hs = Vec::new();
     for nx in [100, 200, 400, 800] {
@@ -275,18 +277,11 @@ fn smooth_profile_converges_at_second_order() {
 /// SSPRK(s,2) is second order in time: on a fixed grid (the first-order upwind reconstruction,
 /// a linear semi-discretisation, so no limiter switches), halving the Courant number divides the
 /// error against a run at 1/64 of the coarsest step by 4. The reference's own error is 1/256 of
-/// the finest level's (second order), so the observed order is 2 to within 0.01 if the
-/// coefficients are right; a wrong combination weight or stage step gives order 1 (or no
-/// convergence). Measured: 1.97-2.00 for s = 2, 3, 4, 6.
+/// the finest level's (second order), so it shifts the observed order by under 0.01; observed
+/// 1.97-2.00 for s = 2, 3, 4, 6, hence the window [1.95, 2.05]. A wrong combination weight or
+/// stage step gives order 1 or no convergence (both mutations were tried and fail).
 #[test]
 fn ssprk_stages_are_second_order_in_time() {
-    let bump = |x: f64| {
-        if (0.1..0.5).contains(&x) {
-            0.05 * (std::f64::consts::PI * (x - 0.1) / 0.4).sin().powi(4)
-        } else {
-            0.0
-        }
-    };
     let run = |stages: usize, cfl: f64| -> Vec<f64> {
         let s = uniform_channel(
             200,

@@ -1,17 +1,19 @@
 //! Explicit second-order TVD transport of the particle volume w C (SPEC section 4).
 //!
 //! MUSCL reconstruction of C with a symmetric slope limiter (phi(r) <= min(2, 2r)), upwinded by
-//! the sign of the face flux, SSP-RK2 (Heun) in time with the face fluxes frozen over the step
-//! (IMPES). Settling uses the Godunov flux of the hindered flux C f(C), which is not monotone in C.
+//! the sign of the face flux, SSPRK(s,2) in time (`numerics.stages`, default s = 2: Heun) with
+//! the face fluxes frozen over the step (IMPES). Settling uses the Godunov flux of the hindered
+//! flux C f(C), which is not monotone in C.
 //!
 //! Time-step bound. With such a limiter every reconstructed face value of cell k lies in
 //! [0, 2 C_k], and every Godunov settling flux out of k is at most |v_St| w_f dx 2 C_k. So an Euler
 //! stage keeps w C >= 0 if dt <= A w_k / (2 sum_f (B_f |q_f| + B_f |v_St| w_f dx)) over the faces
 //! through which k loses particles (inflow faces carry face values >= 0 and only add); in 1D with
 //! constant coefficients the same bound is the classical TVD condition (Courant number 1/2 for
-//! phi <= 2). SSP-RK2 is a convex combination of Euler stages, so the
-//! bound carries over. The upper bound C <= C_max is enforced by the packing limiter, which scales
-//! the fluxes into a full cell conservatively (the same face flux leaves the donor).
+//! phi <= 2). SSPRK(s,2) is a convex combination of the start and of Euler stages of
+//! dt / (s - 1) (`Simulation::advance`), so its step may be s - 1 times this bound. The upper
+//! bound C <= C_max is enforced by the packing limiter, which scales the fluxes into a full cell
+//! conservatively (the same face flux leaves the donor).
 
 use crate::grid::Grid;
 use crate::scene::Limiter;
