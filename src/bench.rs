@@ -143,11 +143,17 @@ pub fn run(nx: usize, ny: usize, jobs: usize, sets: &[String], out: &Path) -> Re
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "Paper scenes at {nx} x {ny}, {jobs} job(s), linear solver {}: {total:.1} s wall in total (sum of runs {:.1} s)\n",
+        "Paper scenes at {nx} x {ny}, {jobs} job(s), linear solver {}{}: {total:.1} s wall in total (sum of runs {:.1} s)\n",
         scenes
             .first()
             .map(|r| r.summary.linear_solver.name.clone())
             .unwrap_or_default(),
+        // The overrides, so that a saved report says what it measured.
+        if sets.is_empty() {
+            String::new()
+        } else {
+            format!(", --set {}", sets.join(" --set "))
+        },
         scenes.iter().map(|r| r.summary.wall_time_s).sum::<f64>()
     );
     s += &table(&scenes);
