@@ -58,6 +58,10 @@ enum Command {
         /// Also run on a mesh coarser by 2 and report a Delta p error estimate.
         #[arg(long)]
         estimate_error: bool,
+        /// Also run with twice the time step (numerics.stages 2 s - 1) and report a Delta p
+        /// time-step error estimate.
+        #[arg(long)]
+        estimate_time_error: bool,
     },
     /// Run a scene at a sequence of settings and report speed against error.
     Study {
@@ -262,6 +266,7 @@ where
             out,
             quiet,
             estimate_error,
+            estimate_time_error,
         }) => {
             let sc = Scene::load(&scene, &sets)?;
             let label = if sc.name.is_empty() {
@@ -276,6 +281,7 @@ where
                     progress: !quiet,
                     label,
                     estimate_error,
+                    estimate_time_error,
                     bars: None,
                 },
             )?;
@@ -288,7 +294,20 @@ where
                         e.pressure_drop, e.relative, e.coarse_pressure_drop, e.wall_time_s
                     )
                 })
-                .unwrap_or_default();
+                .unwrap_or_default()
+                + &s.time_error_estimate
+                    .as_ref()
+                    .map(|e| {
+                        format!(
+                            "estimated time-step error of dp: {:.3e} ({:.2e} relative; companion with {} stages {:.4}, {:.2} s)\n",
+                            e.pressure_drop,
+                            e.relative,
+                            e.companion_stages,
+                            e.companion_pressure_drop,
+                            e.wall_time_s
+                        )
+                    })
+                    .unwrap_or_default();
             Ok(est
                 + &format!(
                     "{}: dp = {:.6} ({:.6e} Pa), {} steps, {:.2} s wall (solve {:.2} s), mass error {:.2e}, max C {:.4}\nwrote {}\n",

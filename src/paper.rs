@@ -144,6 +144,7 @@ pub fn compare(
             progress,
             label: name,
             estimate_error: false,
+            estimate_time_error: false,
             bars: bars.clone(),
         };
         work.push((sc, opts));

@@ -27,6 +27,8 @@ pub struct RunOptions {
     pub label: String,
     /// Also run the scene on a mesh coarser by 2 and report a Delta p error estimate.
     pub estimate_error: bool,
+    /// Also run the scene with twice the time step and report a Delta p time-step error estimate.
+    pub estimate_time_error: bool,
     /// Draw the bar in this group (runs on several threads share the terminal).
     pub bars: Option<MultiProgress>,
 }
@@ -149,6 +151,16 @@ pub fn write_outputs(
 
 /// Runs `scene` to its end time and writes its outputs.
 pub fn run_scene(scene: &Scene, opts: &RunOptions) -> Result<Summary> {
+    // The time-step companion takes 2 s - 1 stages (twice the step); refuse before the run.
+    if opts.estimate_time_error && 2 * scene.numerics.stages - 1 > crate::impes::MAX_STAGES {
+        return Err(Error::Scene(format!(
+            "--estimate-time-error: numerics.stages = {} needs a companion with {} stages, more than {}; expected numerics.stages <= {}",
+            scene.numerics.stages,
+            2 * scene.numerics.stages - 1,
+            crate::impes::MAX_STAGES,
+            crate::impes::MAX_STAGES.div_ceil(2)
+        )));
+    }
     let mut sim = Simulation::new(scene)?;
     let bar = opts.progress.then(|| {
         let b = ProgressBar::new(1000);
@@ -198,6 +210,28 @@ pub fn run_scene(scene: &Scene, opts: &RunOptions) -> Result<Summary> {
         let e = (dp - dpc).abs() / 3.0;
         summary.error_estimate = Some(crate::output::summary::ErrorEstimate {
             coarse_pressure_drop: dpc,
+            pressure_drop: e,
+            relative: e / dp.abs().max(1e-300),
+            wall_time_s: t1.elapsed().as_secs_f64(),
+        });
+    }
+    if opts.estimate_time_error && res.is_ok() {
+        let stages = 2 * scene.numerics.stages - 1;
+        let text = scene.resolved_toml()?;
+        let twice = Scene::from_str_with(
+            &text,
+            &[format!("numerics.stages={stages}")],
+            &scene.base_dir,
+        )?;
+        let mut c = Simulation::new(&twice)?;
+        let t1 = Instant::now();
+        c.run(&mut crate::impes::Quiet)?;
+        let dpc = c.pressure_drop();
+        let dp = summary.pressure_drop.dimensionless;
+        let e = (dp - dpc).abs();
+        summary.time_error_estimate = Some(crate::output::summary::TimeErrorEstimate {
+            companion_stages: stages,
+            companion_pressure_drop: dpc,
             pressure_drop: e,
             relative: e / dp.abs().max(1e-300),
             wall_time_s: t1.elapsed().as_secs_f64(),

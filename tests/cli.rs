@@ -265,6 +265,63 @@ fn run_with_error_estimate_reports_it() {
     let _ = std::fs::remove_dir_all(&out);
 }
 
+/// `--estimate-time-error`: the companion is the same scene with twice the step (3 stages
+/// instead of 2), its Delta p is the one a run with `numerics.stages=3` gives, and the estimate
+/// |dp - dp_companion| bounds the error against a run at a quarter of the step without
+/// exceeding it 4 times: for an error of order p in [1, 2] in the step the estimate is
+/// (2^p - 1) e, and the quarter-step reference carries (1/4)^p e itself. This scene's observed
+/// order is 1.15 (`study tests/scenes/base.toml --vary stages` with the sets below: errors
+/// 5.4e-5 and 1.21e-4 at one and two steps).
+#[test]
+fn run_estimates_the_time_step_error_with_a_doubled_step() {
+    let out = std::env::temp_dir().join(format!("proppant-dt-{}", std::process::id()));
+    let p = common::root().join("tests/scenes/base.toml");
+    let sets = ["grid.nx=80", "grid.ny=8", "injection.duration=1200.0"];
+    let run = |extra: &[&str], flag: bool| -> serde_json::Value {
+        let mut args = vec![
+            "run",
+            p.to_str().unwrap(),
+            "--quiet",
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        if flag {
+            args.push("--estimate-time-error");
+        }
+        let all: Vec<String> = sets.iter().chain(extra).map(|s| s.to_string()).collect();
+        for s in &all {
+            args.push("--set");
+            args.push(s);
+        }
+        let text = cli(&args).unwrap();
+        assert!(
+            !flag || text.contains("estimated time-step error"),
+            "{text}"
+        );
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap()
+    };
+    let s = run(&[], true);
+    let est = &s["time_error_estimate"];
+    assert_eq!(est["companion_stages"], 3);
+    let dp = s["pressure_drop"]["dimensionless"].as_f64().unwrap();
+    let twice = run(&["numerics.stages=3"], false);
+    assert!(twice.get("time_error_estimate").is_none());
+    assert_eq!(
+        est["companion_pressure_drop"].as_f64().unwrap(),
+        twice["pressure_drop"]["dimensionless"].as_f64().unwrap()
+    );
+    let e = est["pressure_drop"].as_f64().unwrap();
+    let reference = run(&["numerics.cfl=0.225"], false)["pressure_drop"]["dimensionless"]
+        .as_f64()
+        .unwrap();
+    let err = (dp - reference).abs();
+    assert!(
+        err > 0.0 && e >= err && e <= 4.0 * err,
+        "estimate {e:e}, error {err:e}"
+    );
+    let _ = std::fs::remove_dir_all(&out);
+}
+
 #[test]
 fn a_failing_run_stops_with_a_clear_error_and_keeps_its_outputs() {
     let out = std::env::temp_dir().join(format!("proppant-fail-{}", std::process::id()));

@@ -86,6 +86,28 @@ pub struct Summary {
     /// Discretisation error estimate of Delta p (with `--estimate-error`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub error_estimate: Option<ErrorEstimate>,
+    /// Time-step error estimate of Delta p (with `--estimate-time-error`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub time_error_estimate: Option<TimeErrorEstimate>,
+}
+
+/// A time-step error indicator from one companion run on the same mesh with twice the step:
+/// `numerics.stages` 2 s - 1 instead of s (SSPRK(s,2) steps s - 1 Euler bounds), so the
+/// companion costs about 60% of the run at s = 2, not a run at half the step.
+#[derive(Debug, Clone, Serialize)]
+pub struct TimeErrorEstimate {
+    /// Stages of the companion run.
+    pub companion_stages: usize,
+    /// Its Delta p.
+    pub companion_pressure_drop: f64,
+    /// |dp - dp_companion| / (2^p - 1) with p = 1: the error of Delta p is first order in the
+    /// step where packing or arrest switch (`study --vary cfl` on linear-sand-standard: order
+    /// 1.2-1.6), so this bounds it there and overestimates second-order errors by 3.
+    pub pressure_drop: f64,
+    /// The same relative to dp.
+    pub relative: f64,
+    /// Wall time of the companion run [s].
+    pub wall_time_s: f64,
 }
 
 /// A cheap error indicator from one coarser companion run.
@@ -140,6 +162,7 @@ impl Summary {
             end_time_s: sim.time * sim.scales.time,
             scales: sim.scales.clone(),
             error_estimate: None,
+            time_error_estimate: None,
         }
     }
 }
