@@ -195,52 +195,48 @@ pub fn run_scene(scene: &Scene, opts: &RunOptions) -> Result<Summary> {
         bar.finish_and_clear();
     }
     let mut summary = Summary::of(&sim, wall);
+    let dp = summary.pressure_drop.dimensionless;
     if opts.estimate_error && res.is_ok() {
-        let sets = [
-            format!("grid.nx={}", (scene.grid.nx / 2).max(2)),
-            format!("grid.ny={}", (scene.grid.ny / 2).max(2)),
-        ];
-        let text = scene.resolved_toml()?;
-        let coarse = Scene::from_str_with(&text, &sets, &scene.base_dir)?;
-        let mut c = Simulation::new(&coarse)?;
-        let t1 = Instant::now();
-        c.run(&mut crate::impes::Quiet)?;
-        let dpc = c.pressure_drop();
-        let dp = summary.pressure_drop.dimensionless;
+        let (dpc, wall) = companion(
+            scene,
+            &[
+                format!("grid.nx={}", (scene.grid.nx / 2).max(2)),
+                format!("grid.ny={}", (scene.grid.ny / 2).max(2)),
+            ],
+        )?;
         let e = (dp - dpc).abs() / 3.0;
         summary.error_estimate = Some(crate::output::summary::ErrorEstimate {
             coarse_pressure_drop: dpc,
             pressure_drop: e,
             relative: e / dp.abs().max(1e-300),
-            wall_time_s: t1.elapsed().as_secs_f64(),
+            wall_time_s: wall,
         });
     }
     if opts.estimate_time_error && res.is_ok() {
         let stages = 2 * scene.numerics.stages - 1;
-        let text = scene.resolved_toml()?;
-        let twice = Scene::from_str_with(
-            &text,
-            &[format!("numerics.stages={stages}")],
-            &scene.base_dir,
-        )?;
-        let mut c = Simulation::new(&twice)?;
-        let t1 = Instant::now();
-        c.run(&mut crate::impes::Quiet)?;
-        let dpc = c.pressure_drop();
-        let dp = summary.pressure_drop.dimensionless;
+        let (dpc, wall) = companion(scene, &[format!("numerics.stages={stages}")])?;
         let e = (dp - dpc).abs();
         summary.time_error_estimate = Some(crate::output::summary::TimeErrorEstimate {
             companion_stages: stages,
             companion_pressure_drop: dpc,
             pressure_drop: e,
             relative: e / dp.abs().max(1e-300),
-            wall_time_s: t1.elapsed().as_secs_f64(),
+            wall_time_s: wall,
         });
     }
     if let Some(dir) = &opts.out {
         write_outputs(&sim, &summary, dir, &rec.csv, &rec.snapshots)?;
     }
     res.map(|()| summary)
+}
+
+/// Delta p and wall time of a quiet companion run: `scene` with the overrides `sets`.
+fn companion(scene: &Scene, sets: &[String]) -> Result<(f64, f64)> {
+    let sc = Scene::from_str_with(&scene.resolved_toml()?, sets, &scene.base_dir)?;
+    let mut c = Simulation::new(&sc)?;
+    let t = Instant::now();
+    c.run(&mut crate::impes::Quiet)?;
+    Ok((c.pressure_drop(), t.elapsed().as_secs_f64()))
 }
 
 /// Runs every scene of `work` with its options on `jobs` threads (each run is single-threaded;
