@@ -92,8 +92,9 @@ pub struct Summary {
 }
 
 /// A time-step error indicator from one companion run on the same mesh with twice the step:
-/// `numerics.stages` 2 s - 1 instead of s (SSPRK(s,2) steps s - 1 Euler bounds), so the
-/// companion costs about 60% of the run at s = 2, not a run at half the step.
+/// `numerics.stages` 2 s - 1 instead of s (SSPRK(s,2) steps s - 1 Euler bounds): half the
+/// pressure solves, so the companion costs 0.5-1 times the run (measured at s = 2, 301 x 101),
+/// where a companion at half the step would cost twice the run.
 #[derive(Debug, Clone, Serialize)]
 pub struct TimeErrorEstimate {
     /// Stages of the companion run.
