@@ -68,6 +68,18 @@ pub fn in_range(key: &str, value: f64, lo: f64, hi: f64) -> Result<(), ParamErro
     }
 }
 
+/// Checks that the integer `value` lies in lo..=hi.
+pub fn int_in_range(key: &str, value: usize, lo: usize, hi: usize) -> Result<(), ParamError> {
+    if (lo..=hi).contains(&value) {
+        Ok(())
+    } else {
+        Err(ParamError::new(
+            key,
+            format!("expected an integer in {lo}..={hi}, got {value}"),
+        ))
+    }
+}
+
 /// Errors of the library.
 #[derive(Debug, Error)]
 pub enum Error {

@@ -1132,8 +1132,10 @@ impl<'s> Simulation<'s> {
         }
         // In four lanes: a single running sum would serialise this loop (and did the one above).
         let total = lane_sum(&self.m);
-        self.mass.injected += dt / stages as f64 * inl;
-        self.mass.outflow += dt / stages as f64 * out;
+        // m_new - m = dt / s times the sum of the stages' L, and so for the boundary fluxes.
+        let wgt = dt / stages as f64;
+        self.mass.injected += wgt * inl;
+        self.mass.outflow += wgt * out;
         self.mass.stored = total * self.grid.area();
         // A NaN in m makes the sum NaN (min() would hide it in C).
         if !total.is_finite() {

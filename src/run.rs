@@ -152,11 +152,11 @@ pub fn write_outputs(
 /// Runs `scene` to its end time and writes its outputs.
 pub fn run_scene(scene: &Scene, opts: &RunOptions) -> Result<Summary> {
     // The time-step companion takes 2 s - 1 stages (twice the step); refuse before the run.
-    if opts.estimate_time_error && 2 * scene.numerics.stages - 1 > crate::impes::MAX_STAGES {
+    let twice_stages = 2 * scene.numerics.stages - 1;
+    if opts.estimate_time_error && twice_stages > crate::impes::MAX_STAGES {
         return Err(Error::Scene(format!(
-            "--estimate-time-error: numerics.stages = {} needs a companion with {} stages, more than {}; expected numerics.stages <= {}",
+            "--estimate-time-error: numerics.stages = {} needs a companion with {twice_stages} stages, more than {}; expected numerics.stages <= {}",
             scene.numerics.stages,
-            2 * scene.numerics.stages - 1,
             crate::impes::MAX_STAGES,
             crate::impes::MAX_STAGES.div_ceil(2)
         )));
@@ -213,11 +213,10 @@ pub fn run_scene(scene: &Scene, opts: &RunOptions) -> Result<Summary> {
         });
     }
     if opts.estimate_time_error && res.is_ok() {
-        let stages = 2 * scene.numerics.stages - 1;
-        let (dpc, wall) = companion(scene, &[format!("numerics.stages={stages}")])?;
+        let (dpc, wall) = companion(scene, &[format!("numerics.stages={twice_stages}")])?;
         let e = (dp - dpc).abs();
         summary.time_error_estimate = Some(crate::output::summary::TimeErrorEstimate {
-            companion_stages: stages,
+            companion_stages: twice_stages,
             companion_pressure_drop: dpc,
             pressure_drop: e,
             relative: e / dp.abs().max(1e-300),

@@ -11,7 +11,7 @@ use crate::closures::packing::{KozenyCarman, PackedBed};
 use crate::closures::rheology::{Krieger, Rheology};
 use crate::closures::settling::{NoSettling, SettlingLaw};
 use crate::closures::width::WidthField;
-use crate::error::{Error, ParamError, Result, in_range, positive};
+use crate::error::{Error, ParamError, Result, in_range, int_in_range, positive};
 use crate::linsolve::{Cholesky, LinearSolverSpec};
 use crate::registry::{self, Kind};
 
@@ -566,28 +566,13 @@ impl Scene {
         }
         in_range("numerics.gravity", n.gravity, 0.0, 1e3)?;
         in_range("numerics.pressure_tol", n.pressure_tol, 0.0, 1.0)?;
-        if n.guess_order > crate::impes::MAX_GUESS_ORDER {
-            return Err(ParamError::new(
-                "numerics.guess_order",
-                format!(
-                    "expected an integer in 0..={}, got {}",
-                    crate::impes::MAX_GUESS_ORDER,
-                    n.guess_order
-                ),
-            )
-            .into());
-        }
-        if !(2..=crate::impes::MAX_STAGES).contains(&n.stages) {
-            return Err(ParamError::new(
-                "numerics.stages",
-                format!(
-                    "expected an integer in 2..={}, got {}",
-                    crate::impes::MAX_STAGES,
-                    n.stages
-                ),
-            )
-            .into());
-        }
+        int_in_range(
+            "numerics.guess_order",
+            n.guess_order,
+            0,
+            crate::impes::MAX_GUESS_ORDER,
+        )?;
+        int_in_range("numerics.stages", n.stages, 2, crate::impes::MAX_STAGES)?;
         if let Some(t) = n.end_time {
             positive("numerics.end_time", t)?;
         }

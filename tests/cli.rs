@@ -240,7 +240,7 @@ fn run_with_error_estimate_reports_it() {
         "--quiet",
         "--estimate-error",
         "--set",
-        "grid.nx=80",
+        "grid.nx=40",
         "--set",
         "grid.ny=8",
         "--set",
@@ -268,10 +268,11 @@ fn run_with_error_estimate_reports_it() {
 /// `--estimate-time-error`: the companion is the same scene with twice the step (3 stages
 /// instead of 2), its Delta p is the one a run with `numerics.stages=3` gives, and the estimate
 /// |dp - dp_companion| bounds the error against a run at a quarter of the step without
-/// exceeding it 4 times: for an error of order p in [1, 2] in the step the estimate is
-/// (2^p - 1) e, and the quarter-step reference carries (1/4)^p e itself. This scene's observed
-/// order is 1.15 (`study tests/scenes/base.toml --vary stages` with the sets below: errors
-/// 5.4e-5 and 1.21e-4 at one and two steps).
+/// exceeding it 4 times. For a pure power law e ~ dt^p the ratio of the two is
+/// (2^p - 1) / (1 - 4^-p): 1.33 at p = 1, 3.2 at p = 2. This scene is not that clean (`study
+/// tests/scenes/base.toml --vary stages` with the sets below: errors 5.4e-5 and 1.21e-4 at one
+/// and two steps, order 1.15, measured ratio 1.22), so the window is the claim the estimate
+/// makes, [1, 4]: it bounds the error and overstates it at most as a second-order one would.
 #[test]
 fn run_estimates_the_time_step_error_with_a_doubled_step() {
     let out = std::env::temp_dir().join(format!("proppant-dt-{}", std::process::id()));

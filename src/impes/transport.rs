@@ -506,13 +506,7 @@ mod tests {
                     })
                     .collect();
                 let m: Vec<f64> = c.clone();
-                for limiter in [
-                    Limiter::Upwind,
-                    Limiter::Minmod,
-                    Limiter::VanLeer,
-                    Limiter::Mc,
-                    Limiter::Superbee,
-                ] {
+                for limiter in Limiter::ALL {
                     for (bridged, settle, c_in) in [
                         (false, false, 0.3),
                         (true, false, 0.0),

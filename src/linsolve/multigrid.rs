@@ -760,7 +760,6 @@ fn gs_kernel<T: Real>(
     hi: usize,
 ) {
     let out = &mut out[lo..hi];
-    let h = out.len();
     let (b, inv, s, n, w) = (&b[lo..hi], &inv[lo..hi], &s[lo..hi], &n[lo..hi], &w[lo..hi]);
     let (e, xb, xa, xw, xe) = (
         &e[lo..hi],
@@ -769,9 +768,7 @@ fn gs_kernel<T: Real>(
         &xw[lo..hi],
         &xe[lo..hi],
     );
-    let (b, inv, s, n, w, e) = (&b[..h], &inv[..h], &s[..h], &n[..h], &w[..h], &e[..h]);
-    let (xb, xa, xw, xe) = (&xb[..h], &xa[..h], &xw[..h], &xe[..h]);
-    for m in 0..h {
+    for m in 0..out.len() {
         let t = b[m] - s[m] * xb[m] - n[m] * xa[m];
         out[m] = (t - (w[m] * xw[m] + e[m] * xe[m])) * inv[m];
     }
