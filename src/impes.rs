@@ -277,6 +277,9 @@ pub struct Simulation<'s> {
     source: Vec<f64>,
     settle_coef: Vec<f64>,
     cstar: f64,
+    /// Per row, the columns with C != 0 and those the step bound covers (`stable_dt`).
+    extent: Vec<(usize, usize)>,
+    reach: Vec<(usize, usize)>,
     matrix: CsrMatrix,
     rhs: Vec<f64>,
     solver: Box<dyn LinearSolver>,
@@ -514,6 +517,8 @@ impl<'s> Simulation<'s> {
             },
             settle_coef,
             cstar,
+            extent: Vec::with_capacity(grid.ny),
+            reach: Vec::with_capacity(grid.ny),
             rhs: vec![0.0; n],
             matrix,
             solver,
@@ -826,87 +831,31 @@ impl<'s> Simulation<'s> {
         Ok(stats)
     }
 
-    /// The transport time step allowed by the bound in [`transport`], times the Courant number.
-    pub fn stable_dt(&self) -> f64 {
+    /// The transport time step allowed by the bound in [`transport`], times the Courant number,
+    /// for a step of `numerics.stages` stages that injects `c_in` (the bound is needed only
+    /// where a stage can find particles: [`transport::bound_reach`]).
+    pub fn stable_dt(&mut self, c_in: f64) -> f64 {
         let g = &self.grid;
-        let (nx, ny) = (g.nx, g.ny);
-        let settle = !self.settle_coef.is_empty();
-        // A w_k / (2 sum_f B_f |q_f|) over the faces through which k loses particles (inflow
-        // faces carry C_f >= 0 and do not count); a cell that loses nothing gives +inf. The sums
-        // go to a segment buffer (element-wise, vectorised) and the minimum runs in four lanes:
-        // a single running min chained every cell's division (latency-bound, 4.5% of a run).
-        const SEG: usize = 256;
-        let mut buf = [0.0f64; SEG];
-        let mut lanes = [f64::INFINITY; 4];
-        let a = g.area();
-        for j in 0..ny {
-            let (x0, y0, y1) = (j * (nx + 1), j * nx, (j + 1) * nx);
-            // Settling (coef > 0 downward) leaves through the bottom face, or the top one for
-            // buoyant particles; walls carry no flux.
-            let (sb, st) = if settle {
-                (
-                    (j > 0).then(|| &self.settle_coef[y0..y0 + nx]),
-                    (j + 1 < ny).then(|| &self.settle_coef[y1..y1 + nx]),
-                )
-            } else {
-                (None, None)
-            };
-            for lo in (0..nx).step_by(SEG) {
-                let hi = (lo + SEG).min(nx);
-                let s = &mut buf[..hi - lo];
-                let (qw, qe) = (
-                    &self.qx[x0 + lo..x0 + hi],
-                    &self.qx[x0 + lo + 1..x0 + hi + 1],
-                );
-                let (bw, be) = (
-                    &self.bx[x0 + lo..x0 + hi],
-                    &self.bx[x0 + lo + 1..x0 + hi + 1],
-                );
-                for ((s, (qw, qe)), (bw, be)) in
-                    s.iter_mut().zip(qw.iter().zip(qe)).zip(bw.iter().zip(be))
-                {
-                    *s = bw * (-qw).max(0.0) + be * qe.max(0.0);
-                }
-                let (qb, bb) = (&self.qy[y0 + lo..y0 + hi], &self.by[y0 + lo..y0 + hi]);
-                let (qt, bt) = (&self.qy[y1 + lo..y1 + hi], &self.by[y1 + lo..y1 + hi]);
-                for ((s, (qb, qt)), (bb, bt)) in
-                    s.iter_mut().zip(qb.iter().zip(qt)).zip(bb.iter().zip(bt))
-                {
-                    *s += bb * (-qb).max(0.0) + bt * qt.max(0.0);
-                }
-                if let Some(c) = sb {
-                    for ((s, b), c) in s.iter_mut().zip(bb).zip(&c[lo..hi]) {
-                        *s += b * c.max(0.0);
-                    }
-                }
-                if let Some(c) = st {
-                    for ((s, b), c) in s.iter_mut().zip(bt).zip(&c[lo..hi]) {
-                        *s += b * (-c).max(0.0);
-                    }
-                }
-                let w = &self.w[y0 + lo..y0 + hi];
-                let (sc, wc) = (s.chunks_exact(4), w.chunks_exact(4));
-                let (st4, wt4) = (sc.remainder(), wc.remainder());
-                for (s4, w4) in sc.zip(wc) {
-                    for l in 0..4 {
-                        let v = a * w4[l] / (2.0 * s4[l]);
-                        if v < lanes[l] {
-                            lanes[l] = v;
-                        }
-                    }
-                }
-                for (s, w) in st4.iter().zip(wt4) {
-                    let v = a * w / (2.0 * s);
-                    if v < lanes[0] {
-                        lanes[0] = v;
-                    }
-                }
-            }
-        }
-        let dt = lanes
-            .iter()
-            .fold(f64::INFINITY, |m, &v| if v < m { v } else { m });
-        dt * self.scene.numerics.cfl
+        transport::bound_reach(
+            &self.c,
+            g,
+            self.scene.numerics.stages - 1,
+            c_in > 0.0,
+            &mut self.extent,
+            &mut self.reach,
+        );
+        let settle = (!self.settle_coef.is_empty()).then_some(&self.settle_coef[..]);
+        let bound = transport::step_bound(
+            g,
+            &self.qx,
+            &self.qy,
+            &self.bx,
+            &self.by,
+            settle,
+            &self.w,
+            &self.reach,
+        );
+        bound * self.scene.numerics.cfl
     }
 
     /// Moves a time-dependent aperture to the current time: w, the face apertures, the packing
@@ -1039,8 +988,13 @@ impl<'s> Simulation<'s> {
         if self.bridging_dep == Dependence::Flow {
             self.update_bridging();
         }
+        let c_in = if self.time * self.scales.time < self.scene.injection.duration {
+            self.scene.injection.concentration
+        } else {
+            0.0
+        };
         // SSPRK(s,2) takes s - 1 Euler steps of the bound per step (see `advance`).
-        let dt = (self.stable_dt() * (self.scene.numerics.stages - 1) as f64).min(dt_max);
+        let dt = (self.stable_dt(c_in) * (self.scene.numerics.stages - 1) as f64).min(dt_max);
         if !(dt.is_finite() && dt > 0.0) {
             return Err(run_err(
                 self.time,
@@ -1048,11 +1002,6 @@ impl<'s> Simulation<'s> {
                 format!("time step {dt} is not finite and > 0"),
             ));
         }
-        let c_in = if self.time * self.scales.time < self.scene.injection.duration {
-            self.scene.injection.concentration
-        } else {
-            0.0
-        };
         self.advance(dt, c_in)?;
         self.times.transport += t0.elapsed().as_secs_f64();
         self.time += dt;
@@ -1267,54 +1216,86 @@ mod tests {
         assert!(p[0].is_finite() && (p[0] - 2.0).abs() < 1e-15, "{}", p[0]);
     }
 
-    /// The step bound's segmented, four-lane minimum equals the per-cell formula (transport
-    /// module docs) exactly: a minimum has no round-off and every cell's expression is the same.
-    /// With and without settling, one segment with a tail (37 cells) and two (301).
+    /// The step bound covers every cell that can hold particles at some stage of the step, and
+    /// its segmented, four-lane minimum over those rows' ranges equals the per-cell formula
+    /// (transport module docs) exactly (a minimum has no round-off and every cell's expression
+    /// is the same). The cells that can hold particles are found here by dilating the cells with
+    /// C != 0 by one face neighbour per stage (and adding column 0 while injecting). With and
+    /// without settling, 2 and 4 stages, one segment with a tail (37 cells) and two (301); in
+    /// the neutral scene the front has not crossed the channel, and the clear fluid ahead of it
+    /// would have given a shorter step.
     #[test]
-    fn stable_dt_is_the_per_cell_bound() {
-        for (nx, ny) in [(37, 13), (301, 5)] {
-            for settling in ["none", "stokes"] {
-                let sets = vec![
-                    format!("grid.nx={nx}"),
-                    format!("grid.ny={ny}"),
-                    format!("settling.type={settling}"),
-                    "injection.concentration=0.3".to_string(),
-                ];
-                let sc = crate::paper::scene("elliptic-sand-standard", &sets).unwrap();
-                let mut sim = Simulation::new(&sc).unwrap();
-                for _ in 0..30 {
-                    sim.step(f64::INFINITY).unwrap();
-                }
-                assert_eq!(sim.settle_coef.is_empty(), settling == "none");
-                let g = &sim.grid;
-                let mut want = f64::INFINITY;
-                for j in 0..ny {
-                    for i in 0..nx {
-                        let (w, e) = (g.xface(i, j), g.xface(i + 1, j));
-                        let (s, n) = (g.yface(i, j), g.yface(i, j + 1));
-                        let mut out =
-                            sim.bx[w] * (-sim.qx[w]).max(0.0) + sim.bx[e] * sim.qx[e].max(0.0);
-                        out += sim.by[s] * (-sim.qy[s]).max(0.0) + sim.by[n] * sim.qy[n].max(0.0);
-                        if !sim.settle_coef.is_empty() {
-                            if j > 0 {
-                                out += sim.by[s] * sim.settle_coef[s].max(0.0);
-                            }
-                            if j + 1 < ny {
-                                out += sim.by[n] * (-sim.settle_coef[n]).max(0.0);
+    fn stable_dt_is_the_per_cell_bound_where_particles_can_be() {
+        for scene in ["elliptic-sand-standard", "linear-neutral-standard"] {
+            for (nx, ny) in [(37, 13), (301, 5)] {
+                for (settling, stages) in [("none", 2), ("stokes", 2), ("none", 4)] {
+                    let sets = vec![
+                        format!("grid.nx={nx}"),
+                        format!("grid.ny={ny}"),
+                        format!("settling.type={settling}"),
+                        format!("numerics.stages={stages}"),
+                        "injection.concentration=0.3".to_string(),
+                    ];
+                    let case = format!("{scene} {nx} x {ny} {settling} {stages} stages");
+                    let sc = crate::paper::scene(scene, &sets).unwrap();
+                    let mut sim = Simulation::new(&sc).unwrap();
+                    // Ten steps: the neutral front has not crossed the channel (checked below).
+                    for _ in 0..if scene.contains("neutral") { 10 } else { 30 } {
+                        sim.step(f64::INFINITY).unwrap();
+                    }
+                    // Neutral particles do not settle.
+                    let settles = settling != "none" && scene.contains("sand");
+                    assert_eq!(sim.settle_coef.is_empty(), !settles, "{case}");
+                    let got = sim.stable_dt(0.3);
+                    let g = &sim.grid;
+                    let mut can = sim.c.iter().map(|c| *c != 0.0).collect::<Vec<_>>();
+                    for _ in 1..stages {
+                        let prev = can.clone();
+                        for j in 0..ny {
+                            for i in 0..nx {
+                                let k = g.cell(i, j);
+                                can[k] |= i == 0
+                                    || (i > 0 && prev[k - 1])
+                                    || (i + 1 < nx && prev[k + 1])
+                                    || (j > 0 && prev[k - nx])
+                                    || (j + 1 < ny && prev[k + nx]);
                             }
                         }
-                        want = want.min(g.area() * sim.w[g.cell(i, j)] / (2.0 * out));
+                    }
+                    let (mut all, mut want) = (f64::INFINITY, f64::INFINITY);
+                    for j in 0..ny {
+                        let (lo, hi) = sim.reach[j];
+                        for i in 0..nx {
+                            let k = g.cell(i, j);
+                            let inside = lo <= i && i < hi;
+                            assert!(!can[k] || inside, "{case}: cell ({i}, {j}) left out");
+                            let (w, e) = (g.xface(i, j), g.xface(i + 1, j));
+                            let (s, n) = (g.yface(i, j), g.yface(i, j + 1));
+                            let mut out =
+                                sim.bx[w] * (-sim.qx[w]).max(0.0) + sim.bx[e] * sim.qx[e].max(0.0);
+                            out +=
+                                sim.by[s] * (-sim.qy[s]).max(0.0) + sim.by[n] * sim.qy[n].max(0.0);
+                            if !sim.settle_coef.is_empty() {
+                                if j > 0 {
+                                    out += sim.by[s] * sim.settle_coef[s].max(0.0);
+                                }
+                                if j + 1 < ny {
+                                    out += sim.by[n] * (-sim.settle_coef[n]).max(0.0);
+                                }
+                            }
+                            let v = g.area() * sim.w[k] / (2.0 * out);
+                            all = all.min(v);
+                            if inside {
+                                want = want.min(v);
+                            }
+                        }
+                    }
+                    assert!(want.is_finite() && want > 0.0, "{case}: {want}");
+                    assert_eq!(got, want * sc.numerics.cfl, "{case}");
+                    if scene == "linear-neutral-standard" {
+                        assert!(want > all, "{case}: {want} against {all}");
                     }
                 }
-                assert!(
-                    want.is_finite() && want > 0.0,
-                    "{nx} x {ny} {settling}: {want}"
-                );
-                assert_eq!(
-                    sim.stable_dt(),
-                    want * sc.numerics.cfl,
-                    "{nx} x {ny} {settling}"
-                );
             }
         }
     }

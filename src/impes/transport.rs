@@ -11,7 +11,10 @@
 //! through which k loses particles (inflow faces carry face values >= 0 and only add); in 1D with
 //! constant coefficients the same bound is the classical TVD condition (Courant number 1/2 for
 //! phi <= 2). SSPRK(s,2) is a convex combination of the start and of Euler stages of
-//! dt / (s - 1) (`Simulation::advance`), so its step may be s - 1 times this bound. The upper
+//! dt / (s - 1) (`Simulation::advance`), so its step may be s - 1 times this bound. A cell
+//! with C = 0 has face values 0 and loses nothing, so the bound is taken only over the cells
+//! that can hold particles at the start of one of the step's stages ([`bound_reach`]): clear
+//! fluid, however fast, does not shorten the step. The upper
 //! bound C <= C_max is enforced by the packing limiter, which scales the fluxes into a full cell
 //! conservatively (the same face flux leaves the donor).
 
@@ -442,6 +445,131 @@ impl Transport {
 
 /// The hull of the non-empty ranges of rows j0..=j1 (rows past the last ignored); (nx, 0) if
 /// all are empty.
+/// Per row, the half-open range of columns whose cells can hold particles at the start of some
+/// Euler stage of the next step (empty: (0, 0)). A stage moves particles only into the face
+/// neighbours of cells with C != 0 (a clear cell's face values are 0, see
+/// [`Transport::fluxes`]) and, while injecting, into column 0; so after `d` = s - 1 stages they
+/// lie within d rows and d columns of the start's row ranges with C != 0, or within d columns of
+/// the inlet. Outside, no cell loses particles in any stage, so the positivity bound is not
+/// needed there: clear fluid, however fast, does not limit the step. `extent` is a workspace.
+pub(crate) fn bound_reach(
+    c: &[f64],
+    g: &Grid,
+    d: usize,
+    inlet: bool,
+    extent: &mut Vec<(usize, usize)>,
+    reach: &mut Vec<(usize, usize)>,
+) {
+    let (nx, ny) = (g.nx, g.ny);
+    extent.clear();
+    extent.extend(
+        c.chunks_exact(nx)
+            .map(|row| match row.iter().position(|v| *v != 0.0) {
+                Some(a) => (
+                    a,
+                    nx - row.iter().rev().position(|v| *v != 0.0).unwrap_or(0),
+                ),
+                None => (0, 0),
+            }),
+    );
+    reach.clear();
+    reach.extend((0..ny).map(|j| {
+        let (mut lo, mut hi) = rows_hull(extent, j.saturating_sub(d), j + d, nx);
+        if lo < hi {
+            (lo, hi) = (lo.saturating_sub(d), (hi + d).min(nx));
+        }
+        if inlet {
+            (lo, hi) = (0, hi.max(d.min(nx)));
+        }
+        if lo < hi { (lo, hi) } else { (0, 0) }
+    }));
+}
+
+/// The Euler stage's time-step bound (module docs): min over the cells in `reach` of
+/// A w_k / (2 sum_f B_f (|q_f| + settling)) over the faces through which k loses particles;
+/// +inf when no cell in reach loses anything. `settle`: v_St w_f dx per y-face, if settling.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn step_bound(
+    g: &Grid,
+    qx: &[f64],
+    qy: &[f64],
+    bx: &[f64],
+    by: &[f64],
+    settle: Option<&[f64]>,
+    w: &[f64],
+    reach: &[(usize, usize)],
+) -> f64 {
+    let (nx, ny) = (g.nx, g.ny);
+    // A w_k / (2 sum_f B_f |q_f|) over the faces through which k loses particles (inflow
+    // faces carry C_f >= 0 and do not count); a cell that loses nothing gives +inf. The sums
+    // go to a segment buffer (element-wise, vectorised) and the minimum runs in four lanes:
+    // a single running min chained every cell's division (latency-bound, 4.5% of a run).
+    const SEG: usize = 256;
+    let mut buf = [0.0f64; SEG];
+    let mut lanes = [f64::INFINITY; 4];
+    let a = g.area();
+    for (j, &(rlo, rhi)) in reach.iter().enumerate() {
+        let (x0, y0, y1) = (j * (nx + 1), j * nx, (j + 1) * nx);
+        // Settling (coef > 0 downward) leaves through the bottom face, or the top one for
+        // buoyant particles; walls carry no flux.
+        let (sb, st) = match settle {
+            Some(v) => (
+                (j > 0).then(|| &v[y0..y0 + nx]),
+                (j + 1 < ny).then(|| &v[y1..y1 + nx]),
+            ),
+            None => (None, None),
+        };
+        for lo in (rlo..rhi).step_by(SEG) {
+            let hi = (lo + SEG).min(rhi);
+            let s = &mut buf[..hi - lo];
+            let (qw, qe) = (&qx[x0 + lo..x0 + hi], &qx[x0 + lo + 1..x0 + hi + 1]);
+            let (bw, be) = (&bx[x0 + lo..x0 + hi], &bx[x0 + lo + 1..x0 + hi + 1]);
+            for ((s, (qw, qe)), (bw, be)) in
+                s.iter_mut().zip(qw.iter().zip(qe)).zip(bw.iter().zip(be))
+            {
+                *s = bw * (-qw).max(0.0) + be * qe.max(0.0);
+            }
+            let (qb, bb) = (&qy[y0 + lo..y0 + hi], &by[y0 + lo..y0 + hi]);
+            let (qt, bt) = (&qy[y1 + lo..y1 + hi], &by[y1 + lo..y1 + hi]);
+            for ((s, (qb, qt)), (bb, bt)) in
+                s.iter_mut().zip(qb.iter().zip(qt)).zip(bb.iter().zip(bt))
+            {
+                *s += bb * (-qb).max(0.0) + bt * qt.max(0.0);
+            }
+            if let Some(c) = sb {
+                for ((s, b), c) in s.iter_mut().zip(bb).zip(&c[lo..hi]) {
+                    *s += b * c.max(0.0);
+                }
+            }
+            if let Some(c) = st {
+                for ((s, b), c) in s.iter_mut().zip(bt).zip(&c[lo..hi]) {
+                    *s += b * (-c).max(0.0);
+                }
+            }
+            let w = &w[y0 + lo..y0 + hi];
+            let (sc, wc) = (s.chunks_exact(4), w.chunks_exact(4));
+            let (st4, wt4) = (sc.remainder(), wc.remainder());
+            for (s4, w4) in sc.zip(wc) {
+                for l in 0..4 {
+                    let v = a * w4[l] / (2.0 * s4[l]);
+                    if v < lanes[l] {
+                        lanes[l] = v;
+                    }
+                }
+            }
+            for (s, w) in st4.iter().zip(wt4) {
+                let v = a * w / (2.0 * s);
+                if v < lanes[0] {
+                    lanes[0] = v;
+                }
+            }
+        }
+    }
+    lanes
+        .iter()
+        .fold(f64::INFINITY, |m, &v| if v < m { v } else { m })
+}
+
 fn rows_hull(extent: &[(usize, usize)], j0: usize, j1: usize, nx: usize) -> (usize, usize) {
     extent[j0..=j1.min(extent.len() - 1)]
         .iter()
@@ -466,6 +594,119 @@ mod tests {
     /// computed, for fields with clear rows, isolated cells, particles at the inlet and at the
     /// outlet, with and without bridging and settling, for every limiter, after a field with
     /// particles everywhere has filled the buffers.
+    /// The step bound over `bound_reach` keeps every Euler stage of an SSPRK(s,2) step
+    /// nonnegative at Courant number 1: no stage clips (the stage clamps m to [0, cap], so a
+    /// negative value would show as mass gained). Widths vary 50-fold and the velocities are
+    /// random, so clear cells next to particles or the inlet often have the smallest bound;
+    /// the bound over the start's cells with C != 0 alone (reach d = 0, or the inlet left out)
+    /// fails this.
+    #[test]
+    fn reach_bound_keeps_every_stage_nonnegative() {
+        let law = Stokes::default();
+        let mut cases = 0;
+        for (nx, ny) in [(13, 7), (9, 1), (1, 4), (6, 6)] {
+            let g = Grid::new(nx, ny, 0.4);
+            let mut seed = 11u64 + nx as u64 * 31 + ny as u64;
+            let w: Vec<f64> = (0..g.cells()).map(|_| 0.02 + lcg(&mut seed)).collect();
+            let mut qx: Vec<f64> = (0..g.xfaces()).map(|_| lcg(&mut seed) - 0.3).collect();
+            let mut qy: Vec<f64> = (0..g.yfaces()).map(|_| lcg(&mut seed) - 0.5).collect();
+            // The inlet flux is never negative; walls carry no flux.
+            for j in 0..ny {
+                qx[j * (nx + 1)] = qx[j * (nx + 1)].abs();
+            }
+            qy[..nx].fill(0.0);
+            qy[ny * nx..].fill(0.0);
+            let bx: Vec<f64> = (0..g.xfaces()).map(|_| lcg(&mut seed)).collect();
+            let by: Vec<f64> = (0..g.yfaces()).map(|_| lcg(&mut seed)).collect();
+            let coef: Vec<f64> = (0..g.yfaces()).map(|_| 0.3 * lcg(&mut seed)).collect();
+            let cap = vec![1e12; g.cells()];
+            let patterns: [&dyn Fn(usize, usize) -> bool; 4] = [
+                &|i, j| i == nx / 2 && j == ny / 2,
+                &|i, j| i + 1 == nx && j % 2 == 0,
+                &|i, j| i <= 2 * j && (i + j) % 3 != 0,
+                &|_, _| false,
+            ];
+            for (pi, on) in patterns.iter().enumerate() {
+                let c: Vec<f64> = (0..g.cells())
+                    .map(|k| {
+                        if on(k % nx, k / nx) {
+                            0.6 * lcg(&mut seed)
+                        } else {
+                            0.0
+                        }
+                    })
+                    .collect();
+                for stages in [2, 3, 5] {
+                    for (bridged, settle, c_in) in
+                        [(false, false, 0.3), (true, true, 0.0), (true, false, 0.2)]
+                    {
+                        let (bx1, by1) = (vec![1.0; g.xfaces()], vec![1.0; g.yfaces()]);
+                        let (bxs, bys) = if bridged { (&bx, &by) } else { (&bx1, &by1) };
+                        let (mut ext, mut reach) = (Vec::new(), Vec::new());
+                        bound_reach(&c, &g, stages - 1, c_in > 0.0, &mut ext, &mut reach);
+                        let h = step_bound(
+                            &g,
+                            &qx,
+                            &qy,
+                            bxs,
+                            bys,
+                            settle.then_some(&coef[..]),
+                            &w,
+                            &reach,
+                        );
+                        if !h.is_finite() {
+                            // Nothing to move: no particles and no injection.
+                            assert!(
+                                c_in == 0.0 && c.iter().all(|v| *v == 0.0),
+                                "{nx} x {ny} pattern {pi}"
+                            );
+                            continue;
+                        }
+                        for limiter in Limiter::ALL {
+                            let inp = StageInputs {
+                                grid: &g,
+                                limiter,
+                                qx: &qx,
+                                qy: &qy,
+                                bx: bridged.then_some(&bx[..]),
+                                by: bridged.then_some(&by[..]),
+                                c_in,
+                                settling: settle.then(|| Settling {
+                                    coef: &coef,
+                                    cstar: 0.2,
+                                    law: &law as &dyn SettlingLaw,
+                                }),
+                                cmax: 1e12,
+                            };
+                            let mut t = Transport::new(&g);
+                            let mut y: Vec<f64> = c.iter().zip(&w).map(|(c, w)| c * w).collect();
+                            let mut out = vec![0.0; g.cells()];
+                            for i in 0..stages {
+                                let cy: Vec<f64> = y.iter().zip(&w).map(|(m, w)| m / w).collect();
+                                t.fluxes(&inp, &cy);
+                                let (inl, outl) = t.stage(&g, &y, &cap, h, &mut out).unwrap();
+                                let before: f64 = y.iter().sum();
+                                let after: f64 = out.iter().sum();
+                                let moved = h / g.area() * (inl - outl);
+                                let scale = before + h / g.area() * (inl.abs() + outl.abs());
+                                assert!(
+                                    (after - before - moved).abs() <= 1e-12 * scale,
+                                    "{nx} x {ny}, pattern {pi}, {stages} stages, stage {i}, \
+                                     {limiter:?}, bridged {bridged}, settling {settle}, c_in \
+                                     {c_in}: mass {after} against {}",
+                                    before + moved
+                                );
+                                std::mem::swap(&mut y, &mut out);
+                            }
+                            cases += 1;
+                        }
+                    }
+                }
+            }
+        }
+        assert!(cases >= 600, "{cases}");
+    }
+
     #[test]
     fn clear_fluid_skipping_is_exact() {
         let law = Stokes::default();
