@@ -62,6 +62,10 @@ enum Command {
         /// time-step error estimate.
         #[arg(long)]
         estimate_time_error: bool,
+        /// Also run with every pressure solve converged 100 times further (linear_solver.rtol /
+        /// 100) and report how far Delta p moves.
+        #[arg(long)]
+        estimate_solver_error: bool,
     },
     /// Run a scene at a sequence of settings and report speed against error.
     Study {
@@ -267,6 +271,7 @@ where
             quiet,
             estimate_error,
             estimate_time_error,
+            estimate_solver_error,
         }) => {
             let sc = Scene::load(&scene, &sets)?;
             let label = if sc.name.is_empty() {
@@ -282,6 +287,7 @@ where
                     label,
                     estimate_error,
                     estimate_time_error,
+                    estimate_solver_error,
                     bars: None,
                 },
             )?;
@@ -303,6 +309,19 @@ where
                             e.pressure_drop,
                             e.relative,
                             e.companion_stages,
+                            e.companion_pressure_drop,
+                            e.wall_time_s
+                        )
+                    })
+                    .unwrap_or_default()
+                + &s.solver_error_estimate
+                    .as_ref()
+                    .map(|e| {
+                        format!(
+                            "estimated linear-solver error of dp: {:.3e} ({:.2e} relative; companion at rtol {:.0e} {:.4}, {:.2} s)\n",
+                            e.pressure_drop,
+                            e.relative,
+                            e.companion_rtol,
                             e.companion_pressure_drop,
                             e.wall_time_s
                         )

@@ -145,6 +145,7 @@ pub fn compare(
             label: name,
             estimate_error: false,
             estimate_time_error: false,
+            estimate_solver_error: false,
             bars: bars.clone(),
         };
         work.push((sc, opts));

@@ -29,6 +29,9 @@ pub struct RunOptions {
     pub estimate_error: bool,
     /// Also run the scene with twice the time step and report a Delta p time-step error estimate.
     pub estimate_time_error: bool,
+    /// Also run the scene with a 100 times tighter Krylov tolerance and report how far Delta p
+    /// moves.
+    pub estimate_solver_error: bool,
     /// Draw the bar in this group (runs on several threads share the terminal).
     pub bars: Option<MultiProgress>,
 }
@@ -161,6 +164,12 @@ pub fn run_scene(scene: &Scene, opts: &RunOptions) -> Result<Summary> {
             crate::impes::MAX_STAGES.div_ceil(2)
         )));
     }
+    // The solver companion needs an iterative solve's tolerance; refuse before the run.
+    let tight_rtol = if opts.estimate_solver_error {
+        Some(solver_rtol(scene)? / 100.0)
+    } else {
+        None
+    };
     let mut sim = Simulation::new(scene)?;
     let bar = opts.progress.then(|| {
         let b = ProgressBar::new(1000);
@@ -223,10 +232,38 @@ pub fn run_scene(scene: &Scene, opts: &RunOptions) -> Result<Summary> {
             wall_time_s: wall,
         });
     }
+    if let (Some(rtol), true) = (tight_rtol, res.is_ok()) {
+        let (dpc, wall) = companion(scene, &[format!("linear_solver.rtol={rtol:e}")])?;
+        let e = (dp - dpc).abs();
+        summary.solver_error_estimate = Some(crate::output::summary::SolverErrorEstimate {
+            companion_rtol: rtol,
+            companion_pressure_drop: dpc,
+            pressure_drop: e,
+            relative: e / dp.abs().max(1e-300),
+            wall_time_s: wall,
+        });
+    }
     if let Some(dir) = &opts.out {
         write_outputs(&sim, &summary, dir, &rec.csv, &rec.snapshots)?;
     }
     res.map(|()| summary)
+}
+
+/// The scene's Krylov tolerance `linear_solver.rtol` (an error for a direct solver).
+fn solver_rtol(scene: &Scene) -> Result<f64> {
+    let v: toml::Value = toml::from_str(&scene.resolved_toml()?)
+        .map_err(|e| Error::Scene(format!("cannot read the resolved scene: {e}")))?;
+    let ls = v.get("linear_solver");
+    let rtol = ls.and_then(|l| l.get("rtol")).and_then(|r| r.as_float());
+    rtol.ok_or_else(|| {
+        let ty = ls
+            .and_then(|l| l.get("type"))
+            .and_then(|t| t.as_str())
+            .unwrap_or("?");
+        Error::Scene(format!(
+            "--estimate-solver-error: linear_solver.type = \"{ty}\" has no linear_solver.rtol; expected an iterative solver (cg, bicgstab, gmres) whose tolerance the companion tightens"
+        ))
+    })
 }
 
 /// Delta p and wall time of a quiet companion run: `scene` with the overrides `sets`.

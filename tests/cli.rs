@@ -323,6 +323,75 @@ fn run_estimates_the_time_step_error_with_a_doubled_step() {
     let _ = std::fs::remove_dir_all(&out);
 }
 
+/// `--estimate-solver-error`: the companion is the same scene with `linear_solver.rtol` / 100,
+/// its Delta p is the one such a run gives, and in a run that depends smoothly on its pressures
+/// (neutral particles, standard bridging: no arrest switches on a face speed, no convection)
+/// Delta p moves by less than one solve's relative residual, rtol = 1e-8 (measured 1.7e-11).
+/// A direct solver has no tolerance to tighten: a clear error before the run.
+#[test]
+fn run_estimates_the_linear_solver_error_with_a_tighter_tolerance() {
+    let out = std::env::temp_dir().join(format!("proppant-rtol-{}", std::process::id()));
+    let p = common::root().join("tests/scenes/base.toml");
+    let base = ["grid.nx=80", "grid.ny=8", "injection.duration=1200.0"];
+    let run = |extra: &[&str], flag: bool| -> anyhow::Result<serde_json::Value> {
+        let mut args = vec![
+            "run",
+            p.to_str().unwrap(),
+            "--quiet",
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        if flag {
+            args.push("--estimate-solver-error");
+        }
+        let all: Vec<String> = base.iter().chain(extra).map(|s| s.to_string()).collect();
+        for s in &all {
+            args.push("--set");
+            args.push(s);
+        }
+        let text = cli(&args)?;
+        assert!(
+            !flag || text.contains("estimated linear-solver error"),
+            "{text}"
+        );
+        Ok(
+            serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap())
+                .unwrap(),
+        )
+    };
+    let cg = ["linear_solver.type=cg", "linear_solver.rtol=1e-8"];
+    let s = run(&cg, true).unwrap();
+    let est = &s["solver_error_estimate"];
+    assert_eq!(est["companion_rtol"].as_f64().unwrap(), 1e-10);
+    let tight = run(
+        &["linear_solver.type=cg", "linear_solver.rtol=1e-10"],
+        false,
+    )
+    .unwrap();
+    assert!(tight.get("solver_error_estimate").is_none());
+    let (dp, dpc) = (
+        s["pressure_drop"]["dimensionless"].as_f64().unwrap(),
+        tight["pressure_drop"]["dimensionless"].as_f64().unwrap(),
+    );
+    assert_eq!(est["companion_pressure_drop"].as_f64().unwrap(), dpc);
+    // serde_json's default float parsing may miss the last bit of each value read back.
+    let e = est["pressure_drop"].as_f64().unwrap();
+    assert!(
+        (e - (dp - dpc).abs()).abs() <= 4.0 * f64::EPSILON * dp,
+        "{e:e}"
+    );
+    let rel = est["relative"].as_f64().unwrap();
+    assert!(rel < 1e-8, "relative {rel:e}");
+    let e = run(&["linear_solver.type=cholesky"], true)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("--estimate-solver-error") && e.contains("linear_solver.rtol"),
+        "{e}"
+    );
+    let _ = std::fs::remove_dir_all(&out);
+}
+
 #[test]
 fn a_failing_run_stops_with_a_clear_error_and_keeps_its_outputs() {
     let out = std::env::temp_dir().join(format!("proppant-fail-{}", std::process::id()));

@@ -89,6 +89,30 @@ pub struct Summary {
     /// Time-step error estimate of Delta p (with `--estimate-time-error`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub time_error_estimate: Option<TimeErrorEstimate>,
+    /// Linear-solver error estimate of Delta p (with `--estimate-solver-error`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub solver_error_estimate: Option<SolverErrorEstimate>,
+}
+
+/// How far Delta p moves when every pressure solve is converged 100 times further
+/// (`linear_solver.rtol` / 100), from one companion run. Where the run depends smoothly on its
+/// pressures this is the error the Krylov tolerance leaves in Delta p (~1e-10 relative at the
+/// default 1e-8). Where it amplifies small perturbations (an arrest that switches on a face
+/// speed, gravity-driven convection) it measures that amplification instead: Delta p is then
+/// determined only to about this size by any perturbation of the solves' size, a floor for
+/// the other estimates and for comparisons between runs.
+#[derive(Debug, Clone, Serialize)]
+pub struct SolverErrorEstimate {
+    /// The companion's `linear_solver.rtol`.
+    pub companion_rtol: f64,
+    /// Its Delta p.
+    pub companion_pressure_drop: f64,
+    /// |dp - dp_companion|.
+    pub pressure_drop: f64,
+    /// The same relative to dp.
+    pub relative: f64,
+    /// Wall time of the companion run [s].
+    pub wall_time_s: f64,
 }
 
 /// A time-step error indicator from one companion run on the same mesh with twice the step:
@@ -164,6 +188,7 @@ impl Summary {
             scales: sim.scales.clone(),
             error_estimate: None,
             time_error_estimate: None,
+            solver_error_estimate: None,
         }
     }
 }
