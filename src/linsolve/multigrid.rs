@@ -243,31 +243,61 @@ impl Stencil {
         self.nx * self.ny
     }
 
-    /// Row j of A x into `out`: the row's own couplings, then those to the rows below and above.
+    /// Row j of A x into `out`: the row's own couplings, then those to the rows below and above,
+    /// summed in that order for every cell in one pass (one store per cell).
     fn row_product(&self, j: usize, x: &[f64], out: &mut [f64]) {
         let (nx, ny) = (self.nx, self.ny);
         let o = j * nx;
+        let (s, n) = (
+            (j > 0).then(|| (&x[o - nx..o], &self.n[o - nx..o])),
+            (j + 1 < ny).then(|| (&x[o + nx..o + 2 * nx], &self.n[o..o + nx])),
+        );
+        match (s, n) {
+            (Some(s), Some(n)) => self.row_product_with::<true, true>(o, x, s, n, out),
+            (Some(s), None) => self.row_product_with::<true, false>(o, x, s, s, out),
+            (None, Some(n)) => self.row_product_with::<false, true>(o, x, n, n, out),
+            (None, None) => {
+                let z = (&x[o..o + nx], &self.n[o..o + nx]);
+                self.row_product_with::<false, false>(o, x, z, z, out)
+            }
+        }
+    }
+
+    /// [`Stencil::row_product`] with the south (S) and north (N) terms present or not; `s` and `n`
+    /// are (x, coupling) of the row below and above (ignored when absent).
+    #[inline(always)]
+    fn row_product_with<const S: bool, const N: bool>(
+        &self,
+        o: usize,
+        x: &[f64],
+        s: (&[f64], &[f64]),
+        n: (&[f64], &[f64]),
+        out: &mut [f64],
+    ) {
+        let nx = self.nx;
         let xr = &x[o..o + nx];
         let (d, e) = (&self.d[o..o + nx], &self.e[o..o + nx]);
-        out[0] = d[0] * xr[0];
-        for i in 1..nx {
-            out[i] = d[i] * xr[i] + e[i - 1] * xr[i - 1];
+        let (xs, cs, xn, cn) = (&s.0[..nx], &s.1[..nx], &n.0[..nx], &n.1[..nx]);
+        let out = &mut out[..nx];
+        let vert = |v: f64, i: usize| {
+            let v = if S { v + cs[i] * xs[i] } else { v };
+            if N { v + cn[i] * xn[i] } else { v }
+        };
+        if nx == 1 {
+            out[0] = vert(d[0] * xr[0], 0);
+            return;
         }
-        for i in 0..nx - 1 {
-            out[i] += e[i] * xr[i + 1];
+        out[0] = vert(d[0] * xr[0] + e[0] * xr[1], 0);
+        let m = nx - 2;
+        let (xw, xc, xe) = (&xr[..m], &xr[1..m + 1], &xr[2..m + 2]);
+        let (dc, ew, ec) = (&d[1..m + 1], &e[..m], &e[1..m + 1]);
+        let (xs, cs, xn, cn) = (&xs[1..m + 1], &cs[1..m + 1], &xn[1..m + 1], &cn[1..m + 1]);
+        for (i, o) in out[1..m + 1].iter_mut().enumerate() {
+            let v = dc[i] * xc[i] + ew[i] * xw[i] + ec[i] * xe[i];
+            let v = if S { v + cs[i] * xs[i] } else { v };
+            *o = if N { v + cn[i] * xn[i] } else { v };
         }
-        if j > 0 {
-            let (xs, ns) = (&x[o - nx..o], &self.n[o - nx..o]);
-            for i in 0..nx {
-                out[i] += ns[i] * xs[i];
-            }
-        }
-        if j + 1 < ny {
-            let (xs, ns) = (&x[o + nx..o + 2 * nx], &self.n[o..o + nx]);
-            for i in 0..nx {
-                out[i] += ns[i] * xs[i];
-            }
-        }
+        out[nx - 1] = vert(d[nx - 1] * xr[nx - 1] + e[nx - 2] * xr[nx - 2], nx - 1);
     }
 
     /// y = A x.
