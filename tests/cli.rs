@@ -265,6 +265,41 @@ fn run_with_error_estimate_reports_it() {
     let _ = std::fs::remove_dir_all(&out);
 }
 
+/// Runs tests/scenes/base.toml at 80 x 8 with injection to 1200 s and the overrides `extra`,
+/// with the estimate `flag` if given (its report line must then contain `says`); returns the
+/// summary.
+fn run_base(
+    out: &std::path::Path,
+    extra: &[&str],
+    flag: Option<(&str, &str)>,
+) -> anyhow::Result<serde_json::Value> {
+    let p = common::root().join("tests/scenes/base.toml");
+    let mut args = vec![
+        "run",
+        p.to_str().unwrap(),
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    if let Some((f, _)) = flag {
+        args.push(f);
+    }
+    for s in ["grid.nx=80", "grid.ny=8", "injection.duration=1200.0"]
+        .iter()
+        .chain(extra)
+    {
+        args.push("--set");
+        args.push(s);
+    }
+    let text = cli(&args)?;
+    if let Some((_, says)) = flag {
+        assert!(text.contains(says), "{text}");
+    }
+    Ok(serde_json::from_str(&std::fs::read_to_string(
+        out.join("summary.json"),
+    )?)?)
+}
+
 /// `--estimate-time-error`: the companion is the same scene with twice the step (3 stages
 /// instead of 2), its Delta p is the one a run with `numerics.stages=3` gives, and the estimate
 /// |dp - dp_companion| bounds the error against a run at a quarter of the step without
@@ -276,30 +311,9 @@ fn run_with_error_estimate_reports_it() {
 #[test]
 fn run_estimates_the_time_step_error_with_a_doubled_step() {
     let out = std::env::temp_dir().join(format!("proppant-dt-{}", std::process::id()));
-    let p = common::root().join("tests/scenes/base.toml");
-    let sets = ["grid.nx=80", "grid.ny=8", "injection.duration=1200.0"];
-    let run = |extra: &[&str], flag: bool| -> serde_json::Value {
-        let mut args = vec![
-            "run",
-            p.to_str().unwrap(),
-            "--quiet",
-            "--out",
-            out.to_str().unwrap(),
-        ];
-        if flag {
-            args.push("--estimate-time-error");
-        }
-        let all: Vec<String> = sets.iter().chain(extra).map(|s| s.to_string()).collect();
-        for s in &all {
-            args.push("--set");
-            args.push(s);
-        }
-        let text = cli(&args).unwrap();
-        assert!(
-            !flag || text.contains("estimated time-step error"),
-            "{text}"
-        );
-        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap()
+    let flag = Some(("--estimate-time-error", "estimated time-step error"));
+    let run = |extra: &[&str], flagged: bool| {
+        run_base(&out, extra, if flagged { flag } else { None }).unwrap()
     };
     let s = run(&[], true);
     let est = &s["time_error_estimate"];
@@ -331,34 +345,9 @@ fn run_estimates_the_time_step_error_with_a_doubled_step() {
 #[test]
 fn run_estimates_the_linear_solver_error_with_a_tighter_tolerance() {
     let out = std::env::temp_dir().join(format!("proppant-rtol-{}", std::process::id()));
-    let p = common::root().join("tests/scenes/base.toml");
-    let base = ["grid.nx=80", "grid.ny=8", "injection.duration=1200.0"];
-    let run = |extra: &[&str], flag: bool| -> anyhow::Result<serde_json::Value> {
-        let mut args = vec![
-            "run",
-            p.to_str().unwrap(),
-            "--quiet",
-            "--out",
-            out.to_str().unwrap(),
-        ];
-        if flag {
-            args.push("--estimate-solver-error");
-        }
-        let all: Vec<String> = base.iter().chain(extra).map(|s| s.to_string()).collect();
-        for s in &all {
-            args.push("--set");
-            args.push(s);
-        }
-        let text = cli(&args)?;
-        assert!(
-            !flag || text.contains("estimated linear-solver error"),
-            "{text}"
-        );
-        Ok(
-            serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap())
-                .unwrap(),
-        )
-    };
+    let flag = Some(("--estimate-solver-error", "estimated linear-solver error"));
+    let run =
+        |extra: &[&str], flagged: bool| run_base(&out, extra, if flagged { flag } else { None });
     let cg = ["linear_solver.type=cg", "linear_solver.rtol=1e-8"];
     let s = run(&cg, true).unwrap();
     let est = &s["solver_error_estimate"];

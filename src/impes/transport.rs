@@ -594,6 +594,33 @@ mod tests {
     /// computed, for fields with clear rows, isolated cells, particles at the inlet and at the
     /// outlet, with and without bridging and settling, for every limiter, after a field with
     /// particles everywhere has filled the buffers.
+    /// Stage inputs from fluxes q, optional mobilities b and optional settling (C* = 0.2).
+    fn inputs<'a>(
+        g: &'a Grid,
+        limiter: Limiter,
+        q: (&'a [f64], &'a [f64]),
+        b: Option<(&'a [f64], &'a [f64])>,
+        c_in: f64,
+        settle: Option<(&'a [f64], &'a dyn SettlingLaw)>,
+        cmax: f64,
+    ) -> StageInputs<'a> {
+        StageInputs {
+            grid: g,
+            limiter,
+            qx: q.0,
+            qy: q.1,
+            bx: b.map(|b| b.0),
+            by: b.map(|b| b.1),
+            c_in,
+            settling: settle.map(|(coef, law)| Settling {
+                coef,
+                cstar: 0.2,
+                law,
+            }),
+            cmax,
+        }
+    }
+
     /// The step bound over `bound_reach` keeps every Euler stage of an SSPRK(s,2) step
     /// nonnegative at Courant number 1: no stage clips (the stage clamps m to [0, cap], so a
     /// negative value would show as mass gained). Widths vary 50-fold and the velocities are
@@ -663,21 +690,15 @@ mod tests {
                             continue;
                         }
                         for limiter in Limiter::ALL {
-                            let inp = StageInputs {
-                                grid: &g,
+                            let inp = inputs(
+                                &g,
                                 limiter,
-                                qx: &qx,
-                                qy: &qy,
-                                bx: bridged.then_some(&bx[..]),
-                                by: bridged.then_some(&by[..]),
+                                (&qx, &qy),
+                                bridged.then_some((&bx, &by)),
                                 c_in,
-                                settling: settle.then(|| Settling {
-                                    coef: &coef,
-                                    cstar: 0.2,
-                                    law: &law as &dyn SettlingLaw,
-                                }),
-                                cmax: 1e12,
-                            };
+                                settle.then_some((&coef, &law as &dyn SettlingLaw)),
+                                1e12,
+                            );
                             let mut t = Transport::new(&g);
                             let mut y: Vec<f64> = c.iter().zip(&w).map(|(c, w)| c * w).collect();
                             let mut out = vec![0.0; g.cells()];
@@ -754,21 +775,15 @@ mod tests {
                         (true, true, 0.2),
                         (false, true, 0.0),
                     ] {
-                        let inp = StageInputs {
-                            grid: &g,
+                        let inp = inputs(
+                            &g,
                             limiter,
-                            qx: &qx,
-                            qy: &qy,
-                            bx: bridged.then_some(&bx[..]),
-                            by: bridged.then_some(&by[..]),
+                            (&qx, &qy),
+                            bridged.then_some((&bx, &by)),
                             c_in,
-                            settling: settle.then(|| Settling {
-                                coef: &coef,
-                                cstar: 0.2,
-                                law: &law as &dyn SettlingLaw,
-                            }),
-                            cmax: 0.65,
-                        };
+                            settle.then_some((&coef, &law as &dyn SettlingLaw)),
+                            0.65,
+                        );
                         let run = |skip: bool| {
                             let mut t = Transport::new(&g);
                             t.skip_clear = skip;
