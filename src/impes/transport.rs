@@ -594,6 +594,19 @@ mod tests {
     /// computed, for fields with clear rows, isolated cells, particles at the inlet and at the
     /// outlet, with and without bridging and settling, for every limiter, after a field with
     /// particles everywhere has filled the buffers.
+    /// C in [0, 0.6) where `on(i, j)`, 0 elsewhere.
+    fn field(g: &Grid, on: &dyn Fn(usize, usize) -> bool, seed: &mut u64) -> Vec<f64> {
+        (0..g.cells())
+            .map(|k| {
+                if on(k % g.nx, k / g.nx) {
+                    0.6 * lcg(seed)
+                } else {
+                    0.0
+                }
+            })
+            .collect()
+    }
+
     /// Stage inputs from fluxes q, optional mobilities b and optional settling (C* = 0.2).
     fn inputs<'a>(
         g: &'a Grid,
@@ -654,15 +667,7 @@ mod tests {
                 &|_, _| false,
             ];
             for (pi, on) in patterns.iter().enumerate() {
-                let c: Vec<f64> = (0..g.cells())
-                    .map(|k| {
-                        if on(k % nx, k / nx) {
-                            0.6 * lcg(&mut seed)
-                        } else {
-                            0.0
-                        }
-                    })
-                    .collect();
+                let c = field(&g, on, &mut seed);
                 for stages in [2, 3, 5] {
                     for (bridged, settle, c_in) in
                         [(false, false, 0.3), (true, true, 0.0), (true, false, 0.2)]
@@ -758,15 +763,7 @@ mod tests {
                 Box::new(|_, _| true),
             ];
             for (pi, on) in patterns.iter().enumerate() {
-                let c: Vec<f64> = (0..g.cells())
-                    .map(|k| {
-                        if on(k % nx, k / nx) {
-                            0.6 * lcg(&mut seed)
-                        } else {
-                            0.0
-                        }
-                    })
-                    .collect();
+                let c = field(&g, on, &mut seed);
                 let m: Vec<f64> = c.clone();
                 for limiter in Limiter::ALL {
                     for (bridged, settle, c_in) in [
