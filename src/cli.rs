@@ -306,11 +306,11 @@ where
                     .map(|e| {
                         format!(
                             "estimated time-step error of dp: {:.3e} ({:.2e} relative; companion with {} stages {:.4}, {:.2} s)\n",
-                            e.pressure_drop,
-                            e.relative,
+                            e.delta.pressure_drop,
+                            e.delta.relative,
                             e.companion_stages,
-                            e.companion_pressure_drop,
-                            e.wall_time_s
+                            e.delta.companion_pressure_drop,
+                            e.delta.wall_time_s
                         )
                     })
                     .unwrap_or_default()
@@ -319,11 +319,11 @@ where
                     .map(|e| {
                         format!(
                             "estimated linear-solver error of dp: {:.3e} ({:.2e} relative; companion at rtol {:.0e} {:.4}, {:.2} s)\n",
-                            e.pressure_drop,
-                            e.relative,
+                            e.delta.pressure_drop,
+                            e.delta.relative,
                             e.companion_rtol,
-                            e.companion_pressure_drop,
-                            e.wall_time_s
+                            e.delta.companion_pressure_drop,
+                            e.delta.wall_time_s
                         )
                     })
                     .unwrap_or_default();

@@ -13,7 +13,8 @@ use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
 
 use crate::error::{Error, Result};
 use crate::impes::{Observer, Simulation, StepInfo};
-use crate::output::{self, plot, summary::Summary, vtk};
+use crate::output::summary::{CompanionDelta, Summary};
+use crate::output::{self, plot, vtk};
 use crate::scene::Scene;
 
 /// How to run.
@@ -206,41 +207,33 @@ pub fn run_scene(scene: &Scene, opts: &RunOptions) -> Result<Summary> {
     let mut summary = Summary::of(&sim, wall);
     let dp = summary.pressure_drop.dimensionless;
     if opts.estimate_error && res.is_ok() {
-        let (dpc, wall) = companion(
+        let c = companion(
             scene,
             &[
                 format!("grid.nx={}", (scene.grid.nx / 2).max(2)),
                 format!("grid.ny={}", (scene.grid.ny / 2).max(2)),
             ],
+            dp,
         )?;
-        let e = (dp - dpc).abs() / 3.0;
+        // Second order in space: the fine run's error is a third of the distance.
+        let e = c.pressure_drop / 3.0;
         summary.error_estimate = Some(crate::output::summary::ErrorEstimate {
-            coarse_pressure_drop: dpc,
+            coarse_pressure_drop: c.companion_pressure_drop,
             pressure_drop: e,
             relative: e / dp.abs().max(1e-300),
-            wall_time_s: wall,
+            wall_time_s: c.wall_time_s,
         });
     }
     if opts.estimate_time_error && res.is_ok() {
-        let (dpc, wall) = companion(scene, &[format!("numerics.stages={twice_stages}")])?;
-        let e = (dp - dpc).abs();
         summary.time_error_estimate = Some(crate::output::summary::TimeErrorEstimate {
             companion_stages: twice_stages,
-            companion_pressure_drop: dpc,
-            pressure_drop: e,
-            relative: e / dp.abs().max(1e-300),
-            wall_time_s: wall,
+            delta: companion(scene, &[format!("numerics.stages={twice_stages}")], dp)?,
         });
     }
     if let (Some(rtol), true) = (tight_rtol, res.is_ok()) {
-        let (dpc, wall) = companion(scene, &[format!("linear_solver.rtol={rtol:e}")])?;
-        let e = (dp - dpc).abs();
         summary.solver_error_estimate = Some(crate::output::summary::SolverErrorEstimate {
             companion_rtol: rtol,
-            companion_pressure_drop: dpc,
-            pressure_drop: e,
-            relative: e / dp.abs().max(1e-300),
-            wall_time_s: wall,
+            delta: companion(scene, &[format!("linear_solver.rtol={rtol:e}")], dp)?,
         });
     }
     if let Some(dir) = &opts.out {
@@ -266,13 +259,21 @@ fn solver_rtol(scene: &Scene) -> Result<f64> {
     })
 }
 
-/// Delta p and wall time of a quiet companion run: `scene` with the overrides `sets`.
-fn companion(scene: &Scene, sets: &[String]) -> Result<(f64, f64)> {
+/// A quiet companion run of `scene` with the overrides `sets`: its Delta p, its distance from
+/// the run's `dp`, and its wall time.
+fn companion(scene: &Scene, sets: &[String], dp: f64) -> Result<CompanionDelta> {
     let sc = Scene::from_str_with(&scene.resolved_toml()?, sets, &scene.base_dir)?;
     let mut c = Simulation::new(&sc)?;
     let t = Instant::now();
     c.run(&mut crate::impes::Quiet)?;
-    Ok((c.pressure_drop(), t.elapsed().as_secs_f64()))
+    let dpc = c.pressure_drop();
+    let e = (dp - dpc).abs();
+    Ok(CompanionDelta {
+        companion_pressure_drop: dpc,
+        pressure_drop: e,
+        relative: e / dp.abs().max(1e-300),
+        wall_time_s: t.elapsed().as_secs_f64(),
+    })
 }
 
 /// Runs every scene of `work` with its options on `jobs` threads (each run is single-threaded;

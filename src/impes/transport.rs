@@ -118,18 +118,11 @@ impl Transport {
         let g = s.grid;
         let (nx, ny) = (g.nx, g.ny);
         let settle = s.settling.is_some();
-        for (j, e) in self.extent.iter_mut().enumerate() {
-            let row = &c[j * nx..(j + 1) * nx];
-            *e = if !self.skip_clear {
-                (0, nx)
+        for (e, row) in self.extent.iter_mut().zip(c.chunks_exact(nx)) {
+            *e = if self.skip_clear {
+                nonzero_range(row)
             } else {
-                match row.iter().position(|v| *v != 0.0) {
-                    Some(a) => (
-                        a,
-                        nx - row.iter().rev().position(|v| *v != 0.0).unwrap_or(0),
-                    ),
-                    None => (0, 0),
-                }
+                (0, nx)
             };
         }
         let extent = &self.extent;
@@ -443,8 +436,6 @@ impl Transport {
     }
 }
 
-/// The hull of the non-empty ranges of rows j0..=j1 (rows past the last ignored); (nx, 0) if
-/// all are empty.
 /// Per row, the half-open range of columns whose cells can hold particles at the start of some
 /// Euler stage of the next step (empty: (0, 0)). A stage moves particles only into the face
 /// neighbours of cells with C != 0 (a clear cell's face values are 0, see
@@ -462,16 +453,7 @@ pub(crate) fn bound_reach(
 ) {
     let (nx, ny) = (g.nx, g.ny);
     extent.clear();
-    extent.extend(
-        c.chunks_exact(nx)
-            .map(|row| match row.iter().position(|v| *v != 0.0) {
-                Some(a) => (
-                    a,
-                    nx - row.iter().rev().position(|v| *v != 0.0).unwrap_or(0),
-                ),
-                None => (0, 0),
-            }),
-    );
+    extent.extend(c.chunks_exact(nx).map(nonzero_range));
     reach.clear();
     reach.extend((0..ny).map(|j| {
         let (mut lo, mut hi) = rows_hull(extent, j.saturating_sub(d), j + d, nx);
@@ -570,6 +552,19 @@ pub(crate) fn step_bound(
         .fold(f64::INFINITY, |m, &v| if v < m { v } else { m })
 }
 
+/// The half-open range of a row's cells with C != 0 ((0, 0) if none).
+fn nonzero_range(row: &[f64]) -> (usize, usize) {
+    match row.iter().position(|v| *v != 0.0) {
+        Some(a) => (
+            a,
+            row.len() - row.iter().rev().position(|v| *v != 0.0).unwrap_or(0),
+        ),
+        None => (0, 0),
+    }
+}
+
+/// The hull of the non-empty ranges of rows j0..=j1 (rows past the last ignored); (nx, 0) if
+/// all are empty.
 fn rows_hull(extent: &[(usize, usize)], j0: usize, j1: usize, nx: usize) -> (usize, usize) {
     extent[j0..=j1.min(extent.len() - 1)]
         .iter()
@@ -590,10 +585,6 @@ mod tests {
         (*seed >> 11) as f64 / (1u64 << 53) as f64
     }
 
-    /// Skipping clear fluid changes nothing: fluxes and both stages equal those with every face
-    /// computed, for fields with clear rows, isolated cells, particles at the inlet and at the
-    /// outlet, with and without bridging and settling, for every limiter, after a field with
-    /// particles everywhere has filled the buffers.
     /// C in [0, 0.6) where `on(i, j)`, 0 elsewhere.
     fn field(g: &Grid, on: &dyn Fn(usize, usize) -> bool, seed: &mut u64) -> Vec<f64> {
         (0..g.cells())
@@ -660,6 +651,7 @@ mod tests {
             let by: Vec<f64> = (0..g.yfaces()).map(|_| lcg(&mut seed)).collect();
             let coef: Vec<f64> = (0..g.yfaces()).map(|_| 0.3 * lcg(&mut seed)).collect();
             let cap = vec![1e12; g.cells()];
+            let (bx1, by1) = (vec![1.0; g.xfaces()], vec![1.0; g.yfaces()]);
             let patterns: [&dyn Fn(usize, usize) -> bool; 4] = [
                 &|i, j| i == nx / 2 && j == ny / 2,
                 &|i, j| i + 1 == nx && j % 2 == 0,
@@ -672,7 +664,6 @@ mod tests {
                     for (bridged, settle, c_in) in
                         [(false, false, 0.3), (true, true, 0.0), (true, false, 0.2)]
                     {
-                        let (bx1, by1) = (vec![1.0; g.xfaces()], vec![1.0; g.yfaces()]);
                         let (bxs, bys) = if bridged { (&bx, &by) } else { (&bx1, &by1) };
                         let (mut ext, mut reach) = (Vec::new(), Vec::new());
                         bound_reach(&c, &g, stages - 1, c_in > 0.0, &mut ext, &mut reach);
@@ -733,6 +724,10 @@ mod tests {
         assert!(cases >= 600, "{cases}");
     }
 
+    /// Skipping clear fluid changes nothing: fluxes and both stages equal those with every face
+    /// computed, for fields with clear rows, isolated cells, particles at the inlet and at the
+    /// outlet, with and without bridging and settling, for every limiter, after a field with
+    /// particles everywhere has filled the buffers.
     #[test]
     fn clear_fluid_skipping_is_exact() {
         let law = Stokes::default();

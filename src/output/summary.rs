@@ -94,6 +94,19 @@ pub struct Summary {
     pub solver_error_estimate: Option<SolverErrorEstimate>,
 }
 
+/// A companion run's Delta p and how far the run's lies from it.
+#[derive(Debug, Clone, Serialize)]
+pub struct CompanionDelta {
+    /// The companion's Delta p.
+    pub companion_pressure_drop: f64,
+    /// |dp - dp_companion|.
+    pub pressure_drop: f64,
+    /// The same relative to dp.
+    pub relative: f64,
+    /// Wall time of the companion run [s].
+    pub wall_time_s: f64,
+}
+
 /// How far Delta p moves when every pressure solve is converged 100 times further
 /// (`linear_solver.rtol` / 100), from one companion run. Where the run depends smoothly on its
 /// pressures this is the error the Krylov tolerance leaves in Delta p (~1e-10 relative at the
@@ -105,34 +118,25 @@ pub struct Summary {
 pub struct SolverErrorEstimate {
     /// The companion's `linear_solver.rtol`.
     pub companion_rtol: f64,
-    /// Its Delta p.
-    pub companion_pressure_drop: f64,
-    /// |dp - dp_companion|.
-    pub pressure_drop: f64,
-    /// The same relative to dp.
-    pub relative: f64,
-    /// Wall time of the companion run [s].
-    pub wall_time_s: f64,
+    /// Its Delta p and the distance, the estimate.
+    #[serde(flatten)]
+    pub delta: CompanionDelta,
 }
 
 /// A time-step error indicator from one companion run on the same mesh with twice the step:
 /// `numerics.stages` 2 s - 1 instead of s (SSPRK(s,2) steps s - 1 Euler bounds): half the
 /// pressure solves, so the companion costs 0.5-1 times the run (measured at s = 2, 301 x 101),
-/// where a companion at half the step would cost twice the run.
+/// where a companion at half the step would cost twice the run. The estimate is
+/// |dp - dp_companion| / (2^p - 1) with p = 1: the error of Delta p is first order in the step
+/// where packing or arrest switch (`study --vary cfl` on linear-sand-standard: order 1.2-1.6),
+/// so this bounds it there and overestimates second-order errors by 3.
 #[derive(Debug, Clone, Serialize)]
 pub struct TimeErrorEstimate {
     /// Stages of the companion run.
     pub companion_stages: usize,
-    /// Its Delta p.
-    pub companion_pressure_drop: f64,
-    /// |dp - dp_companion| / (2^p - 1) with p = 1: the error of Delta p is first order in the
-    /// step where packing or arrest switch (`study --vary cfl` on linear-sand-standard: order
-    /// 1.2-1.6), so this bounds it there and overestimates second-order errors by 3.
-    pub pressure_drop: f64,
-    /// The same relative to dp.
-    pub relative: f64,
-    /// Wall time of the companion run [s].
-    pub wall_time_s: f64,
+    /// Its Delta p and the distance, the estimate.
+    #[serde(flatten)]
+    pub delta: CompanionDelta,
 }
 
 /// A cheap error indicator from one coarser companion run.
