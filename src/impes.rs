@@ -854,6 +854,7 @@ impl<'s> Simulation<'s> {
             settle,
             &self.w,
             &self.reach,
+            self.scene.numerics.limiter,
         );
         bound * self.scene.numerics.cfl
     }
@@ -1283,7 +1284,7 @@ mod tests {
                                     out += sim.by[n] * (-sim.settle_coef[n]).max(0.0);
                                 }
                             }
-                            let v = g.area() * sim.w[k] / (2.0 * out);
+                            let v = g.area() * sim.w[k] / (sc.numerics.limiter.face_factor() * out);
                             all = all.min(v);
                             if inside {
                                 want = want.min(v);

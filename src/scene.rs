@@ -84,8 +84,8 @@ pub struct GridSpec {
     pub ny: usize,
 }
 
-/// Slope limiter of the MUSCL reconstruction; all satisfy phi(r) <= min(2, 2r), which the CFL
-/// bound of the transport relies on.
+/// Slope limiter of the MUSCL reconstruction; all satisfy phi(r) <= min(phi_max, 2r) with
+/// phi_max <= 2, which the CFL bound of the transport relies on ([`Limiter::face_factor`]).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Limiter {
@@ -140,6 +140,21 @@ impl Limiter {
             Limiter::Upwind => 0.0,
         };
         m.copysign(dl)
+    }
+
+    /// Largest reconstructed face value over the cell value, 1 + phi_max / 2: the limited slope
+    /// of a cell with C_k >= 0 and neighbours >= 0 is at most phi_max C_k in magnitude (it has
+    /// the sign of both differences and is at most phi_max times the one towards the smaller
+    /// neighbour, which is <= C_k), and a face value is C_k plus or minus half of it. The
+    /// transport's time-step bound divides by this; it is attained (minmod: C = 0, 1, >= 2 along
+    /// the flow; MC and superbee: 0, 1, >= 4 and >= 3) except by van Leer's phi, which only
+    /// tends to 2.
+    pub fn face_factor(self) -> f64 {
+        match self {
+            Limiter::Minmod => 1.5,
+            Limiter::VanLeer | Limiter::Superbee | Limiter::Mc => 2.0,
+            Limiter::Upwind => 1.0,
+        }
     }
 
     /// Its name in scene files.

@@ -1,16 +1,19 @@
 //! Explicit second-order TVD transport of the particle volume w C (SPEC section 4).
 //!
-//! MUSCL reconstruction of C with a symmetric slope limiter (phi(r) <= min(2, 2r)), upwinded by
+//! MUSCL reconstruction of C with a symmetric slope limiter (phi(r) <= min(phi_max, 2r),
+//! phi_max <= 2), upwinded by
 //! the sign of the face flux, SSPRK(s,2) in time (`numerics.stages`, default s = 2: Heun) with
 //! the face fluxes frozen over the step (IMPES). Settling uses the Godunov flux of the hindered
 //! flux C f(C), which is not monotone in C.
 //!
 //! Time-step bound. With such a limiter every reconstructed face value of cell k lies in
-//! [0, 2 C_k], and every Godunov settling flux out of k is at most |v_St| w_f dx 2 C_k. So an Euler
-//! stage keeps w C >= 0 if dt <= A w_k / (2 sum_f (B_f |q_f| + B_f |v_St| w_f dx)) over the faces
-//! through which k loses particles (inflow faces carry face values >= 0 and only add); in 1D with
-//! constant coefficients the same bound is the classical TVD condition (Courant number 1/2 for
-//! phi <= 2). SSPRK(s,2) is a convex combination of the start and of Euler stages of
+//! [0, a C_k] with a = 1 + phi_max / 2 ([`Limiter::face_factor`]: 2 for MC, superbee and van
+//! Leer, 1.5 for minmod, 1 for upwind), and every Godunov settling flux out of k is at most
+//! |v_St| w_f dx a C_k (C f(C) <= C). So an Euler stage keeps w C >= 0 if
+//! dt <= A w_k / (a sum_f (B_f |q_f| + B_f |v_St| w_f dx)) over the faces through which k loses
+//! particles (inflow faces carry face values >= 0 and only add); in 1D with constant
+//! coefficients the same bound is the classical TVD condition of Harten's lemma (Courant number
+//! 1 / a: 1/2 for phi <= 2, 2/3 for minmod, 1 for upwind). SSPRK(s,2) is a convex combination of the start and of Euler stages of
 //! dt / (s - 1) (`Simulation::advance`), so its step may be s - 1 times this bound. A cell
 //! with C = 0 has face values 0 and loses nothing, so the bound is taken only over the cells
 //! that can hold particles at the start of one of the step's stages ([`bound_reach`]): clear
@@ -468,8 +471,9 @@ pub(crate) fn bound_reach(
 }
 
 /// The Euler stage's time-step bound (module docs): min over the cells in `reach` of
-/// A w_k / (2 sum_f B_f (|q_f| + settling)) over the faces through which k loses particles;
-/// +inf when no cell in reach loses anything. `settle`: v_St w_f dx per y-face, if settling.
+/// A w_k / (a sum_f B_f (|q_f| + settling)) over the faces through which k loses particles,
+/// with a = `limiter.face_factor()`; +inf when no cell in reach loses anything. `settle`:
+/// v_St w_f dx per y-face, if settling.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn step_bound(
     g: &Grid,
@@ -480,16 +484,17 @@ pub(crate) fn step_bound(
     settle: Option<&[f64]>,
     w: &[f64],
     reach: &[(usize, usize)],
+    limiter: Limiter,
 ) -> f64 {
     let (nx, ny) = (g.nx, g.ny);
-    // A w_k / (2 sum_f B_f |q_f|) over the faces through which k loses particles (inflow
+    // A w_k / (a sum_f B_f |q_f|) over the faces through which k loses particles (inflow
     // faces carry C_f >= 0 and do not count); a cell that loses nothing gives +inf. The sums
     // go to a segment buffer (element-wise, vectorised) and the minimum runs in four lanes:
     // a single running min chained every cell's division (latency-bound, 4.5% of a run).
     const SEG: usize = 256;
     let mut buf = [0.0f64; SEG];
     let mut lanes = [f64::INFINITY; 4];
-    let a = g.area();
+    let (a, factor) = (g.area(), limiter.face_factor());
     for (j, &(rlo, rhi)) in reach.iter().enumerate() {
         let (x0, y0, y1) = (j * (nx + 1), j * nx, (j + 1) * nx);
         // Settling (coef > 0 downward) leaves through the bottom face, or the top one for
@@ -533,14 +538,14 @@ pub(crate) fn step_bound(
             let (st4, wt4) = (sc.remainder(), wc.remainder());
             for (s4, w4) in sc.zip(wc) {
                 for l in 0..4 {
-                    let v = a * w4[l] / (2.0 * s4[l]);
+                    let v = a * w4[l] / (factor * s4[l]);
                     if v < lanes[l] {
                         lanes[l] = v;
                     }
                 }
             }
             for (s, w) in st4.iter().zip(wt4) {
-                let v = a * w / (2.0 * s);
+                let v = a * w / (factor * s);
                 if v < lanes[0] {
                     lanes[0] = v;
                 }
@@ -667,25 +672,26 @@ mod tests {
                         let (bxs, bys) = if bridged { (&bx, &by) } else { (&bx1, &by1) };
                         let (mut ext, mut reach) = (Vec::new(), Vec::new());
                         bound_reach(&c, &g, stages - 1, c_in > 0.0, &mut ext, &mut reach);
-                        let h = step_bound(
-                            &g,
-                            &qx,
-                            &qy,
-                            bxs,
-                            bys,
-                            settle.then_some(&coef[..]),
-                            &w,
-                            &reach,
-                        );
-                        if !h.is_finite() {
-                            // Nothing to move: no particles and no injection.
-                            assert!(
-                                c_in == 0.0 && c.iter().all(|v| *v == 0.0),
-                                "{nx} x {ny} pattern {pi}"
-                            );
-                            continue;
-                        }
                         for limiter in Limiter::ALL {
+                            let h = step_bound(
+                                &g,
+                                &qx,
+                                &qy,
+                                bxs,
+                                bys,
+                                settle.then_some(&coef[..]),
+                                &w,
+                                &reach,
+                                limiter,
+                            );
+                            if !h.is_finite() {
+                                // Nothing to move: no particles and no injection.
+                                assert!(
+                                    c_in == 0.0 && c.iter().all(|v| *v == 0.0),
+                                    "{nx} x {ny} pattern {pi}"
+                                );
+                                continue;
+                            }
                             let inp = inputs(
                                 &g,
                                 limiter,
@@ -722,6 +728,61 @@ mod tests {
             }
         }
         assert!(cases >= 600, "{cases}");
+    }
+
+    /// The limiter's face factor is attained: on the profile C = 0, 1, r along a uniform 1D
+    /// flow, with r large enough for the limiter's steepest slope, the middle cell empties at
+    /// exactly the step bound and one part in 1e6 more drives it negative (clipped: mass
+    /// appears). Van Leer's phi only tends to 2, so there the bound holds with room.
+    #[test]
+    fn face_factor_is_attained() {
+        let g = Grid::new(3, 1, 1.0);
+        let (qx, qy) = (vec![1.0; g.xfaces()], vec![0.0; g.yfaces()]);
+        let w = vec![1.0; 3];
+        let cap = vec![1e12; 3];
+        let reach = [(0, 3)];
+        for (limiter, r) in [
+            (Limiter::Upwind, 1.0),
+            (Limiter::Minmod, 2.0),
+            (Limiter::Superbee, 3.0),
+            (Limiter::Mc, 4.0),
+            (Limiter::VanLeer, 1e3),
+        ] {
+            let c = [0.0, 1.0, r];
+            let h = step_bound(
+                &g,
+                &qx,
+                &qy,
+                &qx,
+                &qy.iter().map(|_| 1.0).collect::<Vec<_>>(),
+                None,
+                &w,
+                &reach,
+                limiter,
+            );
+            assert_eq!(h, g.area() / limiter.face_factor(), "{limiter:?}");
+            let inp = inputs(&g, limiter, (&qx, &qy), None, 0.0, None, 1e12);
+            let mut t = Transport::new(&g);
+            let mut out = vec![0.0; 3];
+            let middle = |t: &mut Transport, dt: f64, out: &mut Vec<f64>| {
+                t.fluxes(&inp, &c);
+                let (inl, outl) = t.stage(&g, &c, &cap, dt, out).unwrap();
+                let before: f64 = c.iter().sum();
+                let after: f64 = out.iter().sum();
+                (out[1], after - before - dt / g.area() * (inl - outl))
+            };
+            let (m, gained) = middle(&mut t, h, &mut out);
+            if limiter == Limiter::VanLeer {
+                // Face value 1 + 1e3 / 1001 < 2: the bound is not reached.
+                assert!(m > 1e-4, "{m}");
+            } else {
+                assert!(m.abs() <= 1e-15, "{limiter:?}: {m}");
+                assert!(gained.abs() <= 1e-15, "{limiter:?}: {gained}");
+                let (m, gained) = middle(&mut t, h * (1.0 + 1e-6), &mut out);
+                assert_eq!(m, 0.0, "{limiter:?}");
+                assert!(gained > 1e-7, "{limiter:?}: {gained}");
+            }
+        }
     }
 
     /// Skipping clear fluid changes nothing: fluxes and both stages equal those with every face
