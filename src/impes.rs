@@ -243,10 +243,6 @@ pub struct Simulation<'s> {
     pub qx: Vec<f64>,
     /// y-face fluxes.
     pub qy: Vec<f64>,
-    /// x-face particle mobility B.
-    pub bx: Vec<f64>,
-    /// y-face particle mobility B.
-    pub by: Vec<f64>,
     /// Outlet boundary pressure per row.
     pub p_out: Vec<f64>,
     /// Inlet boundary pressure per row.
@@ -290,6 +286,7 @@ pub struct Simulation<'s> {
     face_w: Vec<f64>,
     face_c: Vec<f64>,
     face_v: Vec<f64>,
+    /// Particle mobility B of the x-faces, then of the y-faces ([`Simulation::bx`], `by`).
     face_b: Vec<f64>,
     gravity_on: bool,
     bridging_dep: Dependence,
@@ -493,8 +490,6 @@ impl<'s> Simulation<'s> {
             trans: pressure::Transmissibility::new(&grid),
             qx: vec![0.0; grid.xfaces()],
             qy: vec![0.0; grid.yfaces()],
-            bx: vec![1.0; grid.xfaces()],
-            by: vec![1.0; grid.yfaces()],
             p_out: vec![0.0; grid.ny],
             p_in: vec![0.0; grid.ny],
             mass: MassBalance::default(),
@@ -532,14 +527,8 @@ impl<'s> Simulation<'s> {
             },
             face_c: vec![0.0; flow_faces],
             face_v: vec![0.0; flow_faces],
-            face_b: vec![
-                1.0;
-                if bridging_dep >= Dependence::Width {
-                    nf
-                } else {
-                    0
-                }
-            ],
+            // B = 1 stays when no criterion arrests anything (the step bound reads it).
+            face_b: vec![1.0; nf],
             gravity_on,
             bridging_dep,
             dt_last: 1e-4 * sc.end_time() / (l / u),
@@ -661,36 +650,54 @@ impl<'s> Simulation<'s> {
             .fold(0.0, |a, q| a.max(q.abs()))
     }
 
+    /// Evaluates the bridging criterion on every face. For a flow-dependent one it first
+    /// gathers each face's upwind concentration (the inlet's at the inlet, the last cell's at the
+    /// outlet, the wall cell's at a wall) and normal speed [m/s], row by row so the loops
+    /// vectorise.
     fn update_bridging(&mut self) {
         let nxf = self.grid.xfaces();
         if self.bridging_dep == Dependence::Flow {
             let (g, u) = (&self.grid, self.scales.velocity);
             let (nx, ny) = (g.nx, g.ny);
-            for j in 0..ny {
-                for i in 0..=nx {
-                    let f = g.xface(i, j);
-                    let q = self.qx[f];
-                    self.face_c[f] = if i == 0 {
-                        self.scene.injection.concentration
-                    } else if i == nx || q >= 0.0 {
-                        self.c[g.cell(i - 1, j)]
-                    } else {
-                        self.c[g.cell(i, j)]
-                    };
-                    self.face_v[f] = u * q.abs() / (self.wx[f] * g.dy);
+            let (c, c_in) = (&self.c, self.scene.injection.concentration);
+            let (fcx, fcy) = self.face_c.split_at_mut(nxf);
+            let (fvx, fvy) = self.face_v.split_at_mut(nxf);
+            let rows = fcx
+                .chunks_exact_mut(nx + 1)
+                .zip(fvx.chunks_exact_mut(nx + 1))
+                .zip(
+                    self.qx
+                        .chunks_exact(nx + 1)
+                        .zip(self.wx.chunks_exact(nx + 1)),
+                )
+                .zip(c.chunks_exact(nx));
+            for (((fc, fv), (q, w)), row) in rows {
+                fc[0] = c_in;
+                fc[nx] = row[nx - 1];
+                for (((f, q), l), r) in fc[1..nx].iter_mut().zip(&q[1..nx]).zip(row).zip(&row[1..])
+                {
+                    *f = if *q >= 0.0 { *l } else { *r };
+                }
+                for ((v, q), w) in fv.iter_mut().zip(q).zip(w) {
+                    *v = u * q.abs() / (w * g.dy);
                 }
             }
             for j in 0..=ny {
-                for i in 0..nx {
-                    let f = g.yface(i, j);
-                    let q = self.qy[f];
-                    let k = if j == 0 || (q < 0.0 && j < ny) {
-                        g.cell(i, j.min(ny - 1))
-                    } else {
-                        g.cell(i, j - 1)
-                    };
-                    self.face_c[nxf + f] = self.c[k];
-                    self.face_v[nxf + f] = u * q.abs() / (self.wy[f] * g.dx);
+                let (below, above) = (
+                    &c[j.saturating_sub(1) * nx..][..nx],
+                    &c[j.min(ny - 1) * nx..][..nx],
+                );
+                let (q, w) = (&self.qy[j * nx..][..nx], &self.wy[j * nx..][..nx]);
+                let (fc, fv) = (&mut fcy[j * nx..][..nx], &mut fvy[j * nx..][..nx]);
+                if j == 0 || j == ny {
+                    fc.copy_from_slice(above);
+                } else {
+                    for (((f, q), b), a) in fc.iter_mut().zip(q).zip(below).zip(above) {
+                        *f = if *q < 0.0 { *a } else { *b };
+                    }
+                }
+                for ((v, q), w) in fv.iter_mut().zip(q).zip(w) {
+                    *v = u * q.abs() / (w * g.dx);
                 }
             }
         }
@@ -701,8 +708,6 @@ impl<'s> Simulation<'s> {
             diameter: self.scene.particles.diameter,
         };
         self.scene.bridging.mobility(&fs, &mut self.face_b);
-        self.bx.copy_from_slice(&self.face_b[..nxf]);
-        self.by.copy_from_slice(&self.face_b[nxf..]);
     }
 
     /// Assembles and solves the pressure equation for the current C, then computes face fluxes.
@@ -845,12 +850,13 @@ impl<'s> Simulation<'s> {
             &mut self.reach,
         );
         let settle = (!self.settle_coef.is_empty()).then_some(&self.settle_coef[..]);
+        let (bx, by) = self.face_b.split_at(g.xfaces());
         let bound = transport::step_bound(
             g,
             &self.qx,
             &self.qy,
-            &self.bx,
-            &self.by,
+            bx,
+            by,
             settle,
             &self.w,
             &self.reach,
@@ -1020,6 +1026,7 @@ impl<'s> Simulation<'s> {
     fn advance(&mut self, dt: f64, c_in: f64) -> Result<()> {
         let sc = self.scene;
         let bridged = self.bridging_dep != Dependence::Never;
+        let (bx, by) = self.face_b.split_at(self.grid.xfaces());
         let settling = (!self.settle_coef.is_empty()).then(|| Settling {
             coef: &self.settle_coef,
             cstar: self.cstar,
@@ -1030,8 +1037,8 @@ impl<'s> Simulation<'s> {
             limiter: sc.numerics.limiter,
             qx: &self.qx,
             qy: &self.qy,
-            bx: bridged.then_some(&self.bx[..]),
-            by: bridged.then_some(&self.by[..]),
+            bx: bridged.then_some(bx),
+            by: bridged.then_some(by),
             c_in,
             settling,
             cmax: sc.particles.max_concentration,
@@ -1132,16 +1139,27 @@ impl<'s> Simulation<'s> {
         Ok(())
     }
 
+    /// x-face particle mobility B (1 moves, 0 arrested).
+    pub fn bx(&self) -> &[f64] {
+        &self.face_b[..self.grid.xfaces()]
+    }
+
+    /// y-face particle mobility B.
+    pub fn by(&self) -> &[f64] {
+        &self.face_b[self.grid.xfaces()..]
+    }
+
     /// Fraction of the channel area whose cells have any arrested face (B = 0).
     pub fn bridged_area_fraction(&self) -> f64 {
         let g = &self.grid;
+        let (bx, by) = (self.bx(), self.by());
         let mut n = 0usize;
         for j in 0..g.ny {
             for i in 0..g.nx {
-                let b = self.bx[g.xface(i, j)]
-                    .min(self.bx[g.xface(i + 1, j)])
-                    .min(self.by[g.yface(i, j)])
-                    .min(self.by[g.yface(i, j + 1)]);
+                let b = bx[g.xface(i, j)]
+                    .min(bx[g.xface(i + 1, j)])
+                    .min(by[g.yface(i, j)])
+                    .min(by[g.yface(i, j + 1)]);
                 if b < 0.5 {
                     n += 1;
                 }
@@ -1272,16 +1290,16 @@ mod tests {
                             assert!(!can[k] || inside, "{case}: cell ({i}, {j}) left out");
                             let (w, e) = (g.xface(i, j), g.xface(i + 1, j));
                             let (s, n) = (g.yface(i, j), g.yface(i, j + 1));
-                            let mut out =
-                                sim.bx[w] * (-sim.qx[w]).max(0.0) + sim.bx[e] * sim.qx[e].max(0.0);
-                            out +=
-                                sim.by[s] * (-sim.qy[s]).max(0.0) + sim.by[n] * sim.qy[n].max(0.0);
+                            let mut out = sim.bx()[w] * (-sim.qx[w]).max(0.0)
+                                + sim.bx()[e] * sim.qx[e].max(0.0);
+                            out += sim.by()[s] * (-sim.qy[s]).max(0.0)
+                                + sim.by()[n] * sim.qy[n].max(0.0);
                             if !sim.settle_coef.is_empty() {
                                 if j > 0 {
-                                    out += sim.by[s] * sim.settle_coef[s].max(0.0);
+                                    out += sim.by()[s] * sim.settle_coef[s].max(0.0);
                                 }
                                 if j + 1 < ny {
-                                    out += sim.by[n] * (-sim.settle_coef[n]).max(0.0);
+                                    out += sim.by()[n] * (-sim.settle_coef[n]).max(0.0);
                                 }
                             }
                             let v = g.area() * sim.w[k] / (sc.numerics.limiter.face_factor() * out);

@@ -201,7 +201,7 @@ fn packing_run(cfl: f64) -> (usize, Vec<usize>, usize) {
     let (nx, mid) = (sim.grid.nx, sim.grid.ny / 2);
     // The bridge line: the first x-face with B = 0 on the middle row (kinematic: x > 0.714).
     let ib = (0..=nx)
-        .find(|&i| sim.bx[sim.grid.xface(i, mid)] == 0.0)
+        .find(|&i| sim.bx()[sim.grid.xface(i, mid)] == 0.0)
         .unwrap();
     let packed = |sim: &Simulation<'_>, i: usize| sim.c[mid * nx + i] >= cmax * (1.0 - 1e-9);
     let mut fronts = Vec::new();

@@ -49,10 +49,10 @@ pub fn write_vti(sim: &Simulation<'_>, path: &Path) -> Result<()> {
     scalar(&mut s, "w", &|k| sim.w[k]);
     scalar(&mut s, "B", &|k| {
         let (i, j) = (k % nx, k / nx);
-        sim.bx[g.xface(i, j)]
-            .min(sim.bx[g.xface(i + 1, j)])
-            .min(sim.by[g.yface(i, j)])
-            .min(sim.by[g.yface(i, j + 1)])
+        sim.bx()[g.xface(i, j)]
+            .min(sim.bx()[g.xface(i + 1, j)])
+            .min(sim.by()[g.yface(i, j)])
+            .min(sim.by()[g.yface(i, j + 1)])
     });
     let _ = writeln!(
         s,
