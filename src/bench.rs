@@ -30,10 +30,10 @@ const OVERHEAD: [(&str, &[&str]); 4] = [
     ("scene as is", &[]),
     ("bridging none", &["bridging.type=none"]),
     (
-        "bridging kinematic, factor 1e-3",
+        "bridging kinematic (factor 1e-3)",
         &["bridging.type=kinematic", "bridging.factor=1e-3"],
     ),
-    ("settling stokes, neutral", &["settling.type=stokes"]),
+    ("settling stokes (neutral)", &["settling.type=stokes"]),
 ];
 
 fn run_all(work: Vec<(String, crate::scene::Scene)>, jobs: usize) -> Result<Vec<Row>> {
@@ -65,10 +65,69 @@ fn run_all(work: Vec<(String, crate::scene::Scene)>, jobs: usize) -> Result<Vec<
         .collect()
 }
 
-fn table(rows: &[Row]) -> String {
+/// Delta p of each scene of an earlier `bench.csv` (its `scenes` rows), to compare a run with.
+pub type Reference = Vec<(String, f64)>;
+
+/// Reads the `scenes` rows of a `bench.csv` written by `bench` (`group,run,pressure_drop,...`).
+/// The error message says what was expected; the caller names the option.
+pub fn read_reference(path: &Path) -> std::result::Result<Reference, String> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let mut lines = text.lines();
+    if !lines
+        .next()
+        .is_some_and(|h| h.starts_with("group,run,pressure_drop,"))
+    {
+        return Err(format!(
+            "{}: expected a bench.csv written by `proppant bench` (header \
+             `group,run,pressure_drop,...`)",
+            path.display()
+        ));
+    }
+    let mut out = Vec::new();
+    for (n, line) in lines.enumerate() {
+        let f: Vec<&str> = line.split(',').collect();
+        if f.first() != Some(&"scenes") {
+            continue;
+        }
+        let dp = f.get(2).and_then(|v| v.parse::<f64>().ok());
+        match (f.get(1), dp) {
+            (Some(name), Some(dp)) if dp.is_finite() && dp != 0.0 => {
+                out.push((name.to_string(), dp))
+            }
+            _ => {
+                return Err(format!(
+                    "{} line {}: expected `scenes,NAME,DELTA_P,...` with a finite nonzero \
+                     DELTA_P, got `{line}`",
+                    path.display(),
+                    n + 2
+                ));
+            }
+        }
+    }
+    if out.is_empty() {
+        return Err(format!("{}: no `scenes` rows", path.display()));
+    }
+    Ok(out)
+}
+
+/// |Delta p - Delta p_ref| / |Delta p_ref| of a run, if the reference has its scene.
+fn reference_error(r: &Row, reference: Option<&Reference>) -> Option<f64> {
+    let dp = r.summary.pressure_drop.dimensionless;
+    reference?
+        .iter()
+        .find(|(name, _)| *name == r.name)
+        .map(|(_, d)| ((dp - d) / d).abs())
+}
+
+fn table(rows: &[Row], reference: Option<&Reference>) -> String {
     let mut s = String::from(
-        "| run | Delta p | steps | wall [s] | assembly | solver setup | solve | transport | total [ms/step] | iterations/solve |\n|---|---|---|---|---|---|---|---|---|---|\n",
+        "| run | Delta p | steps | wall [s] | assembly | solver setup | solve | transport | total [ms/step] | iterations/solve |",
     );
+    s += if reference.is_some() {
+        " error vs reference |\n|---|---|---|---|---|---|---|---|---|---|---|\n"
+    } else {
+        "\n|---|---|---|---|---|---|---|---|---|---|\n"
+    };
     for r in rows {
         let m = &r.summary;
         let per = |t: f64| 1e3 * t / m.steps.max(1) as f64;
@@ -87,17 +146,24 @@ fn table(rows: &[Row]) -> String {
             per(m.wall_time_s),
             m.linear_solver.total_iterations as f64 / m.linear_solver.solves.max(1) as f64,
         );
+        if reference.is_some() {
+            s.pop();
+            let _ = match reference_error(r, reference) {
+                Some(e) => writeln!(s, " {e:.1e} |"),
+                None => writeln!(s, " - |"),
+            };
+        }
     }
     s
 }
 
-fn csv(rows: &[Row], group: &str, out: &mut String) {
+fn csv(rows: &[Row], group: &str, reference: Option<&Reference>, out: &mut String) {
     for r in rows {
         let m = &r.summary;
         let p = &m.time_per_phase_s;
         let _ = writeln!(
             out,
-            "{group},{},{:.9e},{},{:.6},{:.6},{:.6},{:.6},{:.6},{},{}",
+            "{group},{},{:.9e},{},{:.6},{:.6},{:.6},{:.6},{:.6},{},{},{}",
             r.name,
             m.pressure_drop.dimensionless,
             m.steps,
@@ -108,13 +174,23 @@ fn csv(rows: &[Row], group: &str, out: &mut String) {
             p.transport,
             m.linear_solver.total_iterations,
             m.linear_solver.name,
+            reference_error(r, reference).map_or(String::new(), |e| format!("{e:.3e}")),
         );
     }
 }
 
 /// Runs the benchmark at nx x ny with overrides `sets` on `jobs` threads; writes `bench.md` and
-/// `bench.csv` into `out` and returns the report.
-pub fn run(nx: usize, ny: usize, jobs: usize, sets: &[String], out: &Path) -> Result<String> {
+/// `bench.csv` into `out` and returns the report. With a `reference` (an earlier `bench.csv`,
+/// e.g. one at a quarter of the Courant number), each scene's relative Delta p error against it.
+pub fn run(
+    nx: usize,
+    ny: usize,
+    jobs: usize,
+    sets: &[String],
+    reference: Option<(&Path, &Reference)>,
+    out: &Path,
+) -> Result<String> {
+    let (ref_path, reference) = (reference.map(|r| r.0), reference.map(|r| r.1));
     let grid = [format!("grid.nx={nx}"), format!("grid.ny={ny}")];
     let with = |extra: &[&str]| -> Vec<String> {
         let mut v: Vec<String> = grid.to_vec();
@@ -156,19 +232,22 @@ pub fn run(nx: usize, ny: usize, jobs: usize, sets: &[String], out: &Path) -> Re
         },
         scenes.iter().map(|r| r.summary.wall_time_s).sum::<f64>()
     );
-    s += &table(&scenes);
+    if let Some(p) = ref_path {
+        let _ = writeln!(s, "Reference Delta p: {}\n", p.display());
+    }
+    s += &table(&scenes, reference);
     let _ = writeln!(
         s,
         "\nClosure cost (linear-neutral-standard, first 300 s, one job; phases in ms/step):\n"
     );
-    s += &table(&overhead);
+    s += &table(&overhead, None);
     output::ensure_dir(out)?;
     output::write_atomic(&out.join("bench.md"), s.as_bytes())?;
     let mut c = String::from(
-        "group,run,pressure_drop,steps,wall_s,assembly_s,solver_setup_s,solve_s,transport_s,iterations,solver\n",
+        "group,run,pressure_drop,steps,wall_s,assembly_s,solver_setup_s,solve_s,transport_s,iterations,solver,reference_error\n",
     );
-    csv(&scenes, "scenes", &mut c);
-    csv(&overhead, "closure_cost", &mut c);
+    csv(&scenes, "scenes", reference, &mut c);
+    csv(&overhead, "closure_cost", None, &mut c);
     output::write_atomic(&out.join("bench.csv"), c.as_bytes())?;
     let _ = writeln!(s, "\nwrote {}/bench.md and bench.csv", out.display());
     Ok(s)

@@ -3,7 +3,7 @@
 
 use std::path::PathBuf;
 
-use anyhow::{Context, bail};
+use anyhow::{Context, anyhow, bail};
 use clap::{Parser, Subcommand};
 
 use crate::registry::{self, Kind};
@@ -131,6 +131,10 @@ enum Command {
         /// Override a value in every scene, e.g. --set linear_solver.type=cholesky.
         #[arg(long = "set", value_name = "KEY=VALUE")]
         sets: Vec<String>,
+        /// An earlier bench.csv (e.g. from `bench --set numerics.cfl=0.225`): adds each scene's
+        /// relative Delta p error against it.
+        #[arg(long, value_name = "BENCH_CSV")]
+        reference: Option<PathBuf>,
         /// Output folder for bench.md and bench.csv.
         #[arg(long, default_value = "out/bench")]
         out: PathBuf,
@@ -413,12 +417,22 @@ where
             ny,
             jobs,
             sets,
+            reference,
             out,
         }) => {
             if nx < 2 || ny < 2 || !(1..=64).contains(&jobs) {
                 bail!("bench: --nx and --ny must be >= 2 and --jobs in 1..=64");
             }
-            Ok(crate::bench::run(nx, ny, jobs, &sets, &out)?)
+            // Read before anything runs, so a bad file costs nothing.
+            let table = match &reference {
+                Some(p) => Some(
+                    crate::bench::read_reference(p)
+                        .map_err(|e| anyhow!("bench --reference: {e}"))?,
+                ),
+                None => None,
+            };
+            let r = reference.as_deref().zip(table.as_ref());
+            Ok(crate::bench::run(nx, ny, jobs, &sets, r, &out)?)
         }
         Some(Command::Paper {
             full,

@@ -536,5 +536,59 @@ fn bench_on_two_jobs_matches_single_runs() {
         );
         assert_eq!(row[3], sim.step.to_string(), "{name}: steps");
     }
+    // Against that bench as the reference, a bench at half the Courant number reports each
+    // scene's relative Delta p change, in bench.md and in bench.csv's last column.
+    let dir2 = dir.join("half");
+    let reference = dir.join("bench.csv");
+    let out = cli(&[
+        "bench",
+        "--nx",
+        "24",
+        "--ny",
+        "8",
+        "--set",
+        "numerics.cfl=0.45",
+        "--reference",
+        reference.to_str().unwrap(),
+        "--out",
+        dir2.to_str().unwrap(),
+    ])
+    .unwrap();
+    assert!(out.contains("error vs reference"), "{out}");
+    let csv2 = std::fs::read_to_string(dir2.join("bench.csv")).unwrap();
+    let mut moved = 0;
+    for line in csv2.lines().skip(1) {
+        let r: Vec<&str> = line.split(',').collect();
+        assert_eq!(r.len(), 12, "{line}");
+        if r[0] != "scenes" {
+            assert_eq!(r[11], "", "{line}");
+            continue;
+        }
+        let base = rows
+            .iter()
+            .find(|b| b[0] == "scenes" && b[1] == r[1])
+            .unwrap();
+        let (dp, dp0): (f64, f64) = (r[2].parse().unwrap(), base[2].parse().unwrap());
+        let err: f64 = r[11].parse().unwrap();
+        // Both Delta p went through the CSV's 10 digits (5e-10 relative each).
+        assert!(
+            (err - ((dp - dp0) / dp0).abs()).abs() <= 1e-3 * err + 2e-9,
+            "{line}: {err} against {dp} / {dp0}"
+        );
+        moved += (err > 1e-6) as usize;
+    }
+    assert!(moved >= 4, "{csv2}");
+    // A file that is not a bench.csv is refused before anything runs, naming the option.
+    let e = cli(&[
+        "bench",
+        "--reference",
+        dir.join("bench.md").to_str().unwrap(),
+    ])
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("--reference") && e.contains("group,run,pressure_drop"),
+        "{e}"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
