@@ -60,10 +60,13 @@ pub(crate) struct Transport {
     yhi: Vec<f64>,
     flo: Vec<f64>,
     fhi: Vec<f64>,
-    stack: Vec<usize>,
+    /// Cells (k, row j) the packing limiter checks next; the row comes along so that no cell's
+    /// faces need an integer division.
+    stack: Vec<(usize, usize)>,
     /// Cells whose inflow the packing limiter scaled (their neighbours are updated again too).
-    touched: Vec<usize>,
+    touched: Vec<(usize, usize)>,
     queued: Vec<bool>,
+    /// Scalings of each cell in this stage (0 outside `touched`).
     visits: Vec<u8>,
     /// Number of flux scalings by the packing limiter in the last step.
     pub limited: usize,
@@ -293,12 +296,12 @@ impl Transport {
         }
     }
 
-    /// In- and out-flow of cell k with the current fluxes.
+    /// In- and out-flow of cell k = j nx + i with the current fluxes. Its faces: x-faces
+    /// k + j and k + j + 1 (`Grid::xface`), y-faces k and k + nx (`Grid::yface`).
     #[inline]
-    fn in_out(&self, g: &Grid, k: usize) -> (f64, f64) {
-        let (i, j) = (k % g.nx, k / g.nx);
-        let (l, r) = (self.fx[g.xface(i, j)], self.fx[g.xface(i + 1, j)]);
-        let (b, t) = (self.fy[g.yface(i, j)], self.fy[g.yface(i, j + 1)]);
+    fn in_out(&self, nx: usize, k: usize, j: usize) -> (f64, f64) {
+        let (l, r) = (self.fx[k + j], self.fx[k + j + 1]);
+        let (b, t) = (self.fy[k], self.fy[k + nx]);
         let inflow = l.max(0.0) + (-r).max(0.0) + b.max(0.0) + (-t).max(0.0);
         let outflow = (-l).max(0.0) + r.max(0.0) + (-b).max(0.0) + t.max(0.0);
         (inflow, outflow)
@@ -345,21 +348,29 @@ impl Transport {
                 let net = fx[i] - fx[i + 1] + fb[i] - ft[i];
                 m_out[k] = (m[k] + s * net).clamp(0.0, cap[k]);
                 if m[k] + net / a_dt > cap[k] {
-                    self.stack.push(k);
+                    self.stack.push((k, j));
                     self.queued[k] = true;
                 }
             }
         }
         const MAX_VISITS: u8 = 8;
-        self.visits.fill(0);
         let mut work = 0usize;
-        while let Some(k) = self.stack.pop() {
+        let push = |d: usize, jd: usize, stack: &mut Vec<(usize, usize)>, queued: &mut [bool]| {
+            if !queued[d] {
+                queued[d] = true;
+                stack.push((d, jd));
+            }
+        };
+        while let Some((k, j)) = self.stack.pop() {
             self.queued[k] = false;
             work += 1;
             if work > 4 * (MAX_VISITS as usize + 1) * n {
+                for &(k, _) in &self.touched {
+                    self.visits[k] = 0;
+                }
                 return Err("the packing limiter did not settle".into());
             }
-            let (inflow, outflow) = self.in_out(g, k);
+            let (inflow, outflow) = self.in_out(nx, k, j);
             if m[k] + (inflow - outflow) / a_dt <= cap[k] * (1.0 + 4.0 * f64::EPSILON)
                 || inflow <= 0.0
             {
@@ -372,63 +383,59 @@ impl Transport {
                 (((cap[k] - m[k]) * a_dt + outflow) / inflow).clamp(0.0, 1.0)
             };
             self.limited += 1;
-            self.touched.push(k);
-            let (i, j) = (k % nx, k / nx);
-            let push = |d: Option<usize>, stack: &mut Vec<usize>, queued: &mut Vec<bool>| {
-                if let Some(d) = d
-                    && !queued[d]
-                {
-                    queued[d] = true;
-                    stack.push(d);
-                }
-            };
-            let fl = g.xface(i, j);
+            self.touched.push((k, j));
+            let i = k - j * nx;
+            let fl = k + j;
             if self.fx[fl] > 0.0 {
                 self.fx[fl] *= theta;
-                push((i > 0).then(|| k - 1), &mut self.stack, &mut self.queued);
+                if i > 0 {
+                    push(k - 1, j, &mut self.stack, &mut self.queued);
+                }
             }
-            let fr = g.xface(i + 1, j);
-            if self.fx[fr] < 0.0 {
-                self.fx[fr] *= theta;
-                push(
-                    (i + 1 < nx).then(|| k + 1),
-                    &mut self.stack,
-                    &mut self.queued,
-                );
+            if self.fx[fl + 1] < 0.0 {
+                self.fx[fl + 1] *= theta;
+                if i + 1 < nx {
+                    push(k + 1, j, &mut self.stack, &mut self.queued);
+                }
             }
-            let fb = g.yface(i, j);
-            if self.fy[fb] > 0.0 {
-                self.fy[fb] *= theta;
-                push((j > 0).then(|| k - nx), &mut self.stack, &mut self.queued);
+            if self.fy[k] > 0.0 {
+                self.fy[k] *= theta;
+                if j > 0 {
+                    push(k - nx, j - 1, &mut self.stack, &mut self.queued);
+                }
             }
-            let ft = g.yface(i, j + 1);
-            if self.fy[ft] < 0.0 {
-                self.fy[ft] *= theta;
-                push(
-                    (j + 1 < g.ny).then(|| k + nx),
-                    &mut self.stack,
-                    &mut self.queued,
-                );
+            if self.fy[k + nx] < 0.0 {
+                self.fy[k + nx] *= theta;
+                if j + 1 < ny {
+                    push(k + nx, j + 1, &mut self.stack, &mut self.queued);
+                }
             }
         }
         // A scaled face changes the cell it feeds and its donor: update both again (the four
-        // neighbours cover every donor).
+        // neighbours cover every donor), each cell once (`queued` is all false here again; the
+        // value depends only on the final fluxes). The stack is empty and holds the list.
         for t in 0..self.touched.len() {
-            let k = self.touched[t];
-            let (i, j) = (k % nx, k / nx);
-            let neighbours = [
-                (i > 0).then(|| k - 1),
-                (i + 1 < nx).then(|| k + 1),
-                (j > 0).then(|| k - nx),
-                (j + 1 < ny).then(|| k + nx),
-            ];
-            for d in std::iter::once(k).chain(neighbours.into_iter().flatten()) {
-                let (i, j) = (d % nx, d / nx);
-                let div = self.fx[g.xface(i, j)] - self.fx[g.xface(i + 1, j)]
-                    + self.fy[g.yface(i, j)]
-                    - self.fy[g.yface(i, j + 1)];
-                m_out[d] = (m[d] + s * div).clamp(0.0, cap[d]);
+            let (k, j) = self.touched[t];
+            self.visits[k] = 0;
+            let i = k - j * nx;
+            push(k, j, &mut self.stack, &mut self.queued);
+            if i > 0 {
+                push(k - 1, j, &mut self.stack, &mut self.queued);
             }
+            if i + 1 < nx {
+                push(k + 1, j, &mut self.stack, &mut self.queued);
+            }
+            if j > 0 {
+                push(k - nx, j - 1, &mut self.stack, &mut self.queued);
+            }
+            if j + 1 < ny {
+                push(k + nx, j + 1, &mut self.stack, &mut self.queued);
+            }
+        }
+        for &(d, jd) in &self.stack {
+            self.queued[d] = false;
+            let div = self.fx[d + jd] - self.fx[d + jd + 1] + self.fy[d] - self.fy[d + nx];
+            m_out[d] = (m[d] + s * div).clamp(0.0, cap[d]);
         }
         let (mut inl, mut out) = (0.0, 0.0);
         for j in 0..ny {
