@@ -933,12 +933,33 @@ impl<'s> Simulation<'s> {
         // q_old is empty until two solves lie behind.
         if !lag.q_old.is_empty() {
             let r = (t - lag.t_new) / (lag.t_new - lag.t_old);
-            let (mut dq, mut qmax) = (0.0f64, 0.0f64);
-            let q = self.qx.iter().chain(&self.qy);
-            for ((a, o), n) in q.zip(&lag.q_old).zip(&lag.q_new) {
-                dq = dq.max((a - (n + r * (n - o))).abs());
-                qmax = qmax.max(a.abs());
+            // In four lanes (max is exact in any order): a single running max chained every
+            // face's comparison.
+            let (mut dq, mut qm) = ([0.0f64; 4], [0.0f64; 4]);
+            let nxf = self.qx.len();
+            for (q, o, n) in [
+                (&self.qx[..], &lag.q_old[..nxf], &lag.q_new[..nxf]),
+                (&self.qy[..], &lag.q_old[nxf..], &lag.q_new[nxf..]),
+            ] {
+                let (qc, oc, nc) = (q.chunks_exact(4), o.chunks_exact(4), n.chunks_exact(4));
+                let tail = qc
+                    .remainder()
+                    .iter()
+                    .zip(oc.remainder())
+                    .zip(nc.remainder());
+                for ((a, o), n) in qc.zip(oc).zip(nc) {
+                    for l in 0..4 {
+                        dq[l] = dq[l].max((a[l] - (n[l] + r * (n[l] - o[l]))).abs());
+                        qm[l] = qm[l].max(a[l].abs());
+                    }
+                }
+                for ((a, o), n) in tail {
+                    dq[0] = dq[0].max((a - (n + r * (n - o))).abs());
+                    qm[0] = qm[0].max(a.abs());
+                }
             }
+            let dq = dq.iter().fold(0.0f64, |m, v| m.max(*v));
+            let qmax = qm.iter().fold(0.0f64, |m, v| m.max(*v));
             let e = if qmax > 0.0 { dq / qmax } else { 0.0 };
             self.max_predictor_error = self.max_predictor_error.max(e);
             let span = t - lag.t_new;
