@@ -19,7 +19,7 @@ pub enum Vary {
     Cfl,
     /// The Krylov tolerance (cg + multigrid), 1e-4 down by 1e-2 per level.
     Tolerance,
-    /// Every slope limiter (reference: the last level).
+    /// Every slope limiter (reference: the scene's limiter on the grid refined by 2).
     Limiter,
     /// A set of solver configurations (reference: cholesky).
     Solver,
@@ -165,6 +165,13 @@ pub fn run(
                 ));
             }
             runs.rotate_left(1);
+            // No limiter is the reference of the others: the scene's own on the grid refined by
+            // 2 in each direction (nested, so C restricts to the study's grid cell by cell).
+            let (nx, ny) = (2 * scene.grid.nx, 2 * scene.grid.ny);
+            runs.push((
+                format!("reference: {} at {nx}x{ny}", scene.numerics.limiter.name()),
+                with(vec![format!("grid.nx={nx}"), format!("grid.ny={ny}")]),
+            ));
         }
         Vary::Solver => {
             for (label, s) in [

@@ -451,13 +451,20 @@ fn study_of_the_clean_channel_shows_second_order() {
         out.to_str().unwrap(),
     ])
     .unwrap();
-    assert_eq!(
-        text.lines()
-            .filter(|l| l.starts_with("| ") && !l.starts_with("| setting"))
-            .count(),
-        5,
-        "{text}"
-    );
+    // Five limiters and the reference, the scene's limiter on the grid refined by 2. Upwind is
+    // first order, so its C is the farthest from the reference (L1 error, last column).
+    let rows: Vec<Vec<&str>> = text
+        .lines()
+        .filter(|l| l.starts_with("| ") && !l.starts_with("| setting"))
+        .map(|l| l.split('|').map(str::trim).collect())
+        .collect();
+    assert_eq!(rows.len(), 6, "{text}");
+    assert!(rows[5][1].starts_with("reference: mc at"), "{text}");
+    let l1 = |r: &Vec<&str>| -> f64 { r[r.len() - 2].parse().unwrap() };
+    let upwind = rows.iter().find(|r| r[1] == "upwind").unwrap();
+    for r in &rows[..5] {
+        assert!(l1(r) > 0.0 && l1(r) <= l1(upwind), "{text}");
+    }
     assert!(cli(&["study", p.to_str().unwrap(), "--levels", "1"]).is_err());
     // Stages 4, 3, 2 and the reference (2 stages at a quarter of the Courant number): a step is
     // s - 1 Euler bounds, so the steps fall as 1 / (s - 1) (the last step of each run is cut to
