@@ -198,13 +198,17 @@ pub fn run(
         v.extend_from_slice(sets);
         v
     };
+    // Started in reverse order, the elliptic sand scenes (the longest, about half of the sum)
+    // first, so that the jobs finish close together (in the paper's order the longest ran last,
+    // alone on one core); reported in the paper's order.
     let mut work = Vec::new();
-    for (name, _) in SCENES {
+    for (name, _) in SCENES.iter().rev() {
         work.push((name.to_string(), scene(name, &with(&[]))?));
     }
     let t0 = Instant::now();
-    let scenes = run_all(work, jobs)?;
+    let mut scenes = run_all(work, jobs)?;
     let total = t0.elapsed().as_secs_f64();
+    scenes.reverse();
     // The closure-cost runs: the first 300 s of the linear neutral scene, one at a time.
     let mut work = Vec::new();
     for (label, extra) in OVERHEAD {
