@@ -1,10 +1,9 @@
 //! Explicit second-order TVD transport of the particle volume w C (SPEC section 4).
 //!
 //! MUSCL reconstruction of C with a symmetric slope limiter (phi(r) <= min(phi_max, 2r),
-//! phi_max <= 2), upwinded by
-//! the sign of the face flux, SSPRK(s,2) in time (`numerics.stages`, default s = 2: Heun) with
-//! the face fluxes frozen over the step (IMPES). Settling uses the Godunov flux of the hindered
-//! flux C f(C), which is not monotone in C.
+//! phi_max <= 2), upwinded by the sign of the face flux, SSPRK(s,2) in time (`numerics.stages`,
+//! default s = 2: Heun) with the face fluxes frozen over the step (IMPES). Settling uses the
+//! Godunov flux of the hindered flux C f(C), which is not monotone in C.
 //!
 //! Time-step bound. With such a limiter every reconstructed face value of cell k lies in
 //! [0, a C_k] with a = 1 + phi_max / 2 ([`Limiter::face_factor`]: 2 for MC, superbee and van
@@ -13,11 +12,11 @@
 //! dt <= A w_k / (a sum_f (B_f |q_f| + B_f |v_St| w_f dx)) over the faces through which k loses
 //! particles (inflow faces carry face values >= 0 and only add); in 1D with constant
 //! coefficients the same bound is the classical TVD condition of Harten's lemma (Courant number
-//! 1 / a: 1/2 for phi <= 2, 2/3 for minmod, 1 for upwind). SSPRK(s,2) is a convex combination of the start and of Euler stages of
-//! dt / (s - 1) (`Simulation::advance`), so its step may be s - 1 times this bound. A cell
-//! with C = 0 has face values 0 and loses nothing, so the bound is taken only over the cells
-//! that can hold particles at the start of one of the step's stages ([`bound_reach`]): clear
-//! fluid, however fast, does not shorten the step. The upper
+//! 1 / a: 1/2 for phi <= 2, 2/3 for minmod, 1 for upwind). SSPRK(s,2) is a convex combination
+//! of the start and of Euler stages of dt / (s - 1) (`Simulation::advance`), so its step may be
+//! s - 1 times this bound. A cell with C = 0 has face values 0 and loses nothing, so the bound
+//! is taken only over the cells that can hold particles at the start of one of the step's
+//! stages ([`bound_reach`]): clear fluid, however fast, does not shorten the step. The upper
 //! bound C <= C_max is enforced by the packing limiter, which scales the fluxes into a full cell
 //! conservatively (the same face flux leaves the donor).
 
