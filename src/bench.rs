@@ -11,7 +11,7 @@ use crate::error::Result;
 use crate::output;
 use crate::output::summary::Summary;
 use crate::paper::{SCENES, scene};
-use crate::run::{RunOptions, run_pool};
+use crate::run::{RunOptions, run_pool_longest_first};
 
 /// One benchmarked run.
 pub struct Row {
@@ -53,10 +53,11 @@ fn run_all(work: Vec<(String, crate::scene::Scene)>, jobs: usize) -> Result<Vec<
             o.label, s.steps, s.wall_time_s, s.pressure_drop.dimensionless
         );
     };
-    run_pool(&work, jobs, &done)
+    // The longest first (the elliptic sand scenes, about half of the sum), so that the jobs
+    // finish together; reported in the paper's order.
+    run_pool_longest_first(work, jobs, &done)
         .into_iter()
-        .zip(work)
-        .map(|(r, (_, o))| {
+        .map(|(r, o)| {
             Ok(Row {
                 name: o.label,
                 summary: r?,
@@ -198,17 +199,13 @@ pub fn run(
         v.extend_from_slice(sets);
         v
     };
-    // Started in reverse order, the elliptic sand scenes (the longest, about half of the sum)
-    // first, so that the jobs finish close together (in the paper's order the longest ran last,
-    // alone on one core); reported in the paper's order.
     let mut work = Vec::new();
-    for (name, _) in SCENES.iter().rev() {
+    for (name, _) in SCENES {
         work.push((name.to_string(), scene(name, &with(&[]))?));
     }
     let t0 = Instant::now();
-    let mut scenes = run_all(work, jobs)?;
+    let scenes = run_all(work, jobs)?;
     let total = t0.elapsed().as_secs_f64();
-    scenes.reverse();
     // The closure-cost runs: the first 300 s of the linear neutral scene, one at a time.
     let mut work = Vec::new();
     for (label, extra) in OVERHEAD {

@@ -345,3 +345,54 @@ fn opening_walls_take_up_fluid() {
     // The aperture followed time: w = 1 + 0.5 t at the end.
     assert!((sim.w[0] - (1.0 + 0.5 * sim.time)).abs() < 1e-12);
 }
+
+/// `run_pool_longest_first` starts the runs with the heaviest particles first, then the longest
+/// end times (on one job the finishing order is the starting order), and returns every result
+/// in the given order, each equal to the same scene run alone.
+#[test]
+fn pool_starts_the_longest_runs_first_and_keeps_the_order() {
+    use proppant::run::{RunOptions, run_pool_longest_first};
+    use std::sync::Mutex;
+    let grid = ["grid.nx=12".to_string(), "grid.ny=4".to_string()];
+    let names = [
+        "linear-neutral-standard",
+        "linear-sand-standard",
+        "elliptic-neutral-standard",
+        "elliptic-sand-standard",
+    ];
+    let work: Vec<_> = names
+        .iter()
+        .map(|n| {
+            let opts = RunOptions {
+                label: n.to_string(),
+                ..RunOptions::default()
+            };
+            (proppant::paper::scene(n, &grid).unwrap(), opts)
+        })
+        .collect();
+    let started = Mutex::new(Vec::new());
+    let done = |o: &RunOptions, _: &proppant::output::summary::Summary| {
+        started.lock().unwrap().push(o.label.clone());
+    };
+    let results = run_pool_longest_first(work, 1, &done);
+    // Sand (density contrast 1.6) before neutral; within each, the elliptic channel's longer
+    // injection first.
+    assert_eq!(
+        *started.lock().unwrap(),
+        [
+            "elliptic-sand-standard",
+            "linear-sand-standard",
+            "elliptic-neutral-standard",
+            "linear-neutral-standard"
+        ]
+    );
+    for ((r, o), n) in results.into_iter().zip(names) {
+        assert_eq!(o.label, n);
+        let sc = proppant::paper::scene(n, &grid).unwrap();
+        let mut sim = Simulation::new(&sc).unwrap();
+        sim.run(&mut Quiet).unwrap();
+        let s = r.unwrap();
+        assert_eq!(s.pressure_drop.dimensionless, sim.pressure_drop(), "{n}");
+        assert_eq!(s.steps, sim.step, "{n}");
+    }
+}
