@@ -278,7 +278,7 @@ fn companion(scene: &Scene, sets: &[String], dp: f64) -> Result<CompanionDelta> 
 
 /// Like [`run_pool`], but the runs expected to be longest start first, so that the jobs finish
 /// close together (a long run started last runs alone on one core). The expected order: heavier
-/// particles first (their gravity currents shorten the step: the sand scenes take 3-20 times the
+/// particles first (their gravity currents shorten the step: the sand scenes take 7-20 times the
 /// steps of the neutral ones), then longer end times. Results come back in the order of `work`.
 pub fn run_pool_longest_first(
     work: Vec<(Scene, RunOptions)>,
