@@ -11,7 +11,7 @@ use crate::error::Result;
 use crate::output;
 use crate::output::summary::Summary;
 use crate::paper::{SCENES, scene};
-use crate::run::{RunOptions, run_pool_longest_first};
+use crate::run::{RunOptions, run_pool};
 
 /// One benchmarked run.
 pub struct Row {
@@ -53,11 +53,12 @@ fn run_all(work: Vec<(String, crate::scene::Scene)>, jobs: usize) -> Result<Vec<
             o.label, s.steps, s.wall_time_s, s.pressure_drop.dimensionless
         );
     };
-    // The longest first (the elliptic sand scenes, about half of the sum), so that the jobs
-    // finish together; reported in the paper's order.
-    run_pool_longest_first(work, jobs, &done)
+    // The pool starts the longest first (the elliptic sand scenes, about half of the sum);
+    // reported in the paper's order.
+    run_pool(&work, jobs, &done)
         .into_iter()
-        .map(|(r, o)| {
+        .zip(work)
+        .map(|(r, (_, o))| {
             Ok(Row {
                 name: o.label,
                 summary: r?,
@@ -133,7 +134,7 @@ fn table(rows: &[Row], reference: Option<&Reference>) -> String {
         let m = &r.summary;
         let per = |t: f64| 1e3 * t / m.steps.max(1) as f64;
         let p = &m.time_per_phase_s;
-        let _ = writeln!(
+        let _ = write!(
             s,
             "| {} | {:.4} | {} | {:.2} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.2} |",
             r.name,
@@ -147,13 +148,11 @@ fn table(rows: &[Row], reference: Option<&Reference>) -> String {
             per(m.wall_time_s),
             m.linear_solver.total_iterations as f64 / m.linear_solver.solves.max(1) as f64,
         );
-        if reference.is_some() {
-            s.pop();
-            let _ = match reference_error(r, reference) {
-                Some(e) => writeln!(s, " {e:.1e} |"),
-                None => writeln!(s, " - |"),
-            };
-        }
+        let _ = match (reference, reference_error(r, reference)) {
+            (None, _) => writeln!(s),
+            (Some(_), Some(e)) => writeln!(s, " {e:.1e} |"),
+            (Some(_), None) => writeln!(s, " - |"),
+        };
     }
     s
 }

@@ -1311,16 +1311,16 @@ mod tests {
                             assert!(!can[k] || inside, "{case}: cell ({i}, {j}) left out");
                             let (w, e) = (g.xface(i, j), g.xface(i + 1, j));
                             let (s, n) = (g.yface(i, j), g.yface(i, j + 1));
-                            let mut out = sim.bx()[w] * (-sim.qx[w]).max(0.0)
-                                + sim.bx()[e] * sim.qx[e].max(0.0);
-                            out += sim.by()[s] * (-sim.qy[s]).max(0.0)
-                                + sim.by()[n] * sim.qy[n].max(0.0);
+                            let (bx, by) = (sim.bx(), sim.by());
+                            let mut out =
+                                bx[w] * (-sim.qx[w]).max(0.0) + bx[e] * sim.qx[e].max(0.0);
+                            out += by[s] * (-sim.qy[s]).max(0.0) + by[n] * sim.qy[n].max(0.0);
                             if !sim.settle_coef.is_empty() {
                                 if j > 0 {
-                                    out += sim.by()[s] * sim.settle_coef[s].max(0.0);
+                                    out += by[s] * sim.settle_coef[s].max(0.0);
                                 }
                                 if j + 1 < ny {
-                                    out += sim.by()[n] * (-sim.settle_coef[n]).max(0.0);
+                                    out += by[n] * (-sim.settle_coef[n]).max(0.0);
                                 }
                             }
                             let v = g.area() * sim.w[k] / (sc.numerics.limiter.face_factor() * out);

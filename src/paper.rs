@@ -10,7 +10,7 @@ use serde::Deserialize;
 use crate::error::{Error, Result};
 use crate::output;
 use crate::output::summary::Summary;
-use crate::run::{RunOptions, run_pool_longest_first};
+use crate::run::{RunOptions, run_pool};
 use crate::scene::Scene;
 
 /// The eight paper scenes: (name, TOML text).
@@ -166,10 +166,10 @@ pub fn compare(
         }
     };
     let t0 = std::time::Instant::now();
-    let summaries = run_pool_longest_first(work, jobs, &done);
+    let summaries = run_pool(&work, jobs, &done);
     let wall = t0.elapsed().as_secs_f64();
     let mut results = Vec::new();
-    for (r, o) in summaries {
+    for (r, (_, o)) in summaries.into_iter().zip(work) {
         let s = r?;
         results.push(PaperResult {
             name: o.label,

@@ -276,53 +276,37 @@ fn companion(scene: &Scene, sets: &[String], dp: f64) -> Result<CompanionDelta> 
     })
 }
 
-/// Like [`run_pool`], but the runs expected to be longest start first, so that the jobs finish
-/// close together (a long run started last runs alone on one core). The expected order: heavier
-/// particles first (their gravity currents shorten the step: the sand scenes take 7-20 times the
-/// steps of the neutral ones), then longer end times. Results come back in the order of `work`.
-pub fn run_pool_longest_first(
-    work: Vec<(Scene, RunOptions)>,
-    jobs: usize,
-    done: &(dyn Fn(&RunOptions, &Summary) + Sync),
-) -> Vec<(Result<Summary>, RunOptions)> {
-    let key = |sc: &Scene| {
-        let contrast = (sc.particles.density - sc.fluid.density).abs() / sc.fluid.density;
-        (contrast, sc.end_time())
-    };
-    let mut order: Vec<usize> = (0..work.len()).collect();
-    // Descending; a stable sort keeps ties in the given order.
-    order.sort_by(|&a, &b| {
-        let (ka, kb) = (key(&work[a].0), key(&work[b].0));
-        kb.0.total_cmp(&ka.0).then(kb.1.total_cmp(&ka.1))
-    });
-    let mut slots: Vec<Option<(Scene, RunOptions)>> = work.into_iter().map(Some).collect();
-    let sorted: Vec<(Scene, RunOptions)> = order.iter().filter_map(|&i| slots[i].take()).collect();
-    let results = run_pool(&sorted, jobs, done);
-    let mut out: Vec<Option<(Result<Summary>, RunOptions)>> =
-        (0..order.len()).map(|_| None).collect();
-    for ((r, (_, o)), &i) in results.into_iter().zip(sorted).zip(&order) {
-        out[i] = Some((r, o));
-    }
-    out.into_iter().flatten().collect()
-}
-
 /// Runs every scene of `work` with its options on `jobs` threads (each run is single-threaded;
 /// two runs on two cores share the memory bandwidth). `done` is called as each run finishes.
 /// Results come back in the order of `work`.
+///
+/// The runs expected to be longest start first, so that the jobs finish close together (a long
+/// run started last runs alone on one core): heavier particles first (their gravity currents
+/// shorten the step: the sand scenes take 7-20 times the steps of the neutral ones), then longer
+/// end times; ties keep the order of `work`.
 pub fn run_pool(
     work: &[(Scene, RunOptions)],
     jobs: usize,
     done: &(dyn Fn(&RunOptions, &Summary) + Sync),
 ) -> Vec<Result<Summary>> {
+    let key = |sc: &Scene| {
+        let contrast = (sc.particles.density - sc.fluid.density).abs() / sc.fluid.density;
+        (contrast, sc.end_time())
+    };
+    let mut order: Vec<usize> = (0..work.len()).collect();
+    // Descending; the sort is stable.
+    order.sort_by(|&a, &b| {
+        let (ka, kb) = (key(&work[a].0), key(&work[b].0));
+        kb.0.total_cmp(&ka.0).then(kb.1.total_cmp(&ka.1))
+    });
     let next = AtomicUsize::new(0);
     let results: Mutex<Vec<Option<Result<Summary>>>> =
         Mutex::new((0..work.len()).map(|_| None).collect());
     std::thread::scope(|s| {
         for _ in 0..jobs.clamp(1, work.len().max(1)) {
             s.spawn(|| {
-                loop {
-                    let i = next.fetch_add(1, Ordering::SeqCst);
-                    let Some((sc, opts)) = work.get(i) else { break };
+                while let Some(&i) = order.get(next.fetch_add(1, Ordering::SeqCst)) {
+                    let (sc, opts) = &work[i];
                     let r = run_scene(sc, opts);
                     if let Ok(summary) = &r {
                         done(opts, summary);

@@ -505,18 +505,21 @@ fn study_of_the_clean_channel_shows_second_order() {
 #[test]
 fn bench_on_two_jobs_matches_single_runs() {
     let dir = std::env::temp_dir().join(format!("proppant-bench-{}", std::process::id()));
-    let out = cli(&[
-        "bench",
-        "--nx",
-        "24",
-        "--ny",
-        "8",
-        "--jobs",
-        "2",
-        "--out",
-        dir.to_str().unwrap(),
-    ])
-    .unwrap();
+    // `bench` at 24 x 8 into `out`, with the options `extra`.
+    let bench = |out: &std::path::Path, extra: &[&str]| {
+        let mut args = vec![
+            "bench",
+            "--nx",
+            "24",
+            "--ny",
+            "8",
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        args.extend_from_slice(extra);
+        cli(&args)
+    };
+    let out = bench(&dir, &["--jobs", "2"]).unwrap();
     assert!(out.contains("wall in total"), "{out}");
     let csv = std::fs::read_to_string(dir.join("bench.csv")).unwrap();
     let rows: Vec<Vec<&str>> = csv
@@ -547,19 +550,15 @@ fn bench_on_two_jobs_matches_single_runs() {
     // scene's relative Delta p change, in bench.md and in bench.csv's last column.
     let dir2 = dir.join("half");
     let reference = dir.join("bench.csv");
-    let out = cli(&[
-        "bench",
-        "--nx",
-        "24",
-        "--ny",
-        "8",
-        "--set",
-        "numerics.cfl=0.45",
-        "--reference",
-        reference.to_str().unwrap(),
-        "--out",
-        dir2.to_str().unwrap(),
-    ])
+    let out = bench(
+        &dir2,
+        &[
+            "--set",
+            "numerics.cfl=0.45",
+            "--reference",
+            reference.to_str().unwrap(),
+        ],
+    )
     .unwrap();
     assert!(out.contains("error vs reference"), "{out}");
     let csv2 = std::fs::read_to_string(dir2.join("bench.csv")).unwrap();
@@ -577,7 +576,7 @@ fn bench_on_two_jobs_matches_single_runs() {
             .unwrap();
         let (dp, dp0): (f64, f64) = (r[2].parse().unwrap(), base[2].parse().unwrap());
         let err: f64 = r[11].parse().unwrap();
-        // Both Delta p went through the CSV's 10 digits (5e-10 relative each).
+        // The error is written to 4 digits (5e-4 relative), both Delta p to 10 (5e-10 each).
         assert!(
             (err - ((dp - dp0) / dp0).abs()).abs() <= 1e-3 * err + 2e-9,
             "{line}: {err} against {dp} / {dp0}"

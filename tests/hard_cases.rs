@@ -346,12 +346,12 @@ fn opening_walls_take_up_fluid() {
     assert!((sim.w[0] - (1.0 + 0.5 * sim.time)).abs() < 1e-12);
 }
 
-/// `run_pool_longest_first` starts the runs with the heaviest particles first, then the longest
+/// `run_pool` starts the runs with the heaviest particles first, then the longest
 /// end times (on one job the finishing order is the starting order), and returns every result
 /// in the given order, each equal to the same scene run alone.
 #[test]
 fn pool_starts_the_longest_runs_first_and_keeps_the_order() {
-    use proppant::run::{RunOptions, run_pool_longest_first};
+    use proppant::run::{RunOptions, run_pool};
     use std::sync::Mutex;
     let grid = ["grid.nx=12".to_string(), "grid.ny=4".to_string()];
     let names = [
@@ -374,7 +374,7 @@ fn pool_starts_the_longest_runs_first_and_keeps_the_order() {
     let done = |o: &RunOptions, _: &proppant::output::summary::Summary| {
         started.lock().unwrap().push(o.label.clone());
     };
-    let results = run_pool_longest_first(work, 1, &done);
+    let results = run_pool(&work, 1, &done);
     // Sand (density contrast 1.6) before neutral; within each, the elliptic channel's longer
     // injection first.
     assert_eq!(
@@ -386,7 +386,7 @@ fn pool_starts_the_longest_runs_first_and_keeps_the_order() {
             "linear-neutral-standard"
         ]
     );
-    for ((r, o), n) in results.into_iter().zip(names) {
+    for ((r, (_, o)), n) in results.into_iter().zip(&work).zip(names) {
         assert_eq!(o.label, n);
         let sc = proppant::paper::scene(n, &grid).unwrap();
         let mut sim = Simulation::new(&sc).unwrap();

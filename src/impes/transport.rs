@@ -744,6 +744,7 @@ mod tests {
     fn face_factor_is_attained() {
         let g = Grid::new(3, 1, 1.0);
         let (qx, qy) = (vec![1.0; g.xfaces()], vec![0.0; g.yfaces()]);
+        let (bx, by) = (vec![1.0; g.xfaces()], vec![1.0; g.yfaces()]);
         let w = vec![1.0; 3];
         let cap = vec![1e12; 3];
         let reach = [(0, 3)];
@@ -755,17 +756,7 @@ mod tests {
             (Limiter::VanLeer, 1e3),
         ] {
             let c = [0.0, 1.0, r];
-            let h = step_bound(
-                &g,
-                &qx,
-                &qy,
-                &qx,
-                &qy.iter().map(|_| 1.0).collect::<Vec<_>>(),
-                None,
-                &w,
-                &reach,
-                limiter,
-            );
+            let h = step_bound(&g, &qx, &qy, &bx, &by, None, &w, &reach, limiter);
             assert_eq!(h, g.area() / limiter.face_factor(), "{limiter:?}");
             let inp = inputs(&g, limiter, (&qx, &qy), None, 0.0, None, 1e12);
             let mut t = Transport::new(&g);
