@@ -328,7 +328,7 @@ impl Transport {
         let s = dt / g.area();
         self.stack.clear();
         self.touched.clear();
-        // The update and the search for overfull cells in one pass, row by row. A cell all of
+        // The update and the search for overfull cells, row by row. A cell all of
         // whose faces carry no particles keeps m (there m = 0: C = 0 in it and around it, see
         // `fluxes_with`); that is every cell from the end of its row's and its neighbour rows'
         // ranges with C != 0 (plus one) on. Cell 0 takes the inlet flux.
@@ -342,13 +342,23 @@ impl Transport {
             let end = (rows_hull(&self.extent, j.saturating_sub(1), j + 1, nx).1 + 1).min(nx);
             let r = j * nx;
             m_out[r + end..r + nx].copy_from_slice(&m[r + end..r + nx]);
+            let (mr, cr, out) = (&m[r..r + end], &cap[r..r + end], &mut m_out[r..r + end]);
+            let (fl, fr, fb, ft) = (&fx[..end], &fx[1..end + 1], &fb[..end], &ft[..end]);
+            // Branch-free, so that it vectorises (an or-reduction); overfull cells are rare (a
+            // pack's front), and a row that has one is scanned again for them in order.
+            let mut over = false;
             for i in 0..end {
-                let k = j * nx + i;
-                let net = fx[i] - fx[i + 1] + fb[i] - ft[i];
-                m_out[k] = (m[k] + s * net).clamp(0.0, cap[k]);
-                if m[k] + net / a_dt > cap[k] {
-                    self.stack.push((k, j));
-                    self.queued[k] = true;
+                let net = fl[i] - fr[i] + fb[i] - ft[i];
+                out[i] = (mr[i] + s * net).clamp(0.0, cr[i]);
+                over |= mr[i] + net / a_dt > cr[i];
+            }
+            if over {
+                for i in 0..end {
+                    let net = fl[i] - fr[i] + fb[i] - ft[i];
+                    if mr[i] + net / a_dt > cr[i] {
+                        self.stack.push((r + i, j));
+                        self.queued[r + i] = true;
+                    }
                 }
             }
         }
