@@ -179,8 +179,9 @@ fn csv(rows: &[Row], group: &str, reference: Option<&Reference>, out: &mut Strin
     }
 }
 
-/// Runs the benchmark at nx x ny with overrides `sets` on `jobs` threads; writes `bench.md` and
-/// `bench.csv` into `out` and returns the report. With a `reference` (an earlier `bench.csv`,
+/// Runs the benchmark at nx x ny with overrides `sets` on `jobs` threads; writes `bench.md`,
+/// `bench.csv` and `bench.png` (each scene's wall time by phase) into `out` and returns the
+/// report. With a `reference` (an earlier `bench.csv`,
 /// e.g. one at a quarter of the Courant number), each scene's relative Delta p error against it.
 pub fn run(
     nx: usize,
@@ -249,6 +250,28 @@ pub fn run(
     csv(&scenes, "scenes", reference, &mut c);
     csv(&overhead, "closure_cost", None, &mut c);
     output::write_atomic(&out.join("bench.csv"), c.as_bytes())?;
-    let _ = writeln!(s, "\nwrote {}/bench.md and bench.csv", out.display());
+    // Where each scene's time goes; the first scene on top.
+    let bars: Vec<(String, Vec<f64>)> = scenes
+        .iter()
+        .rev()
+        .map(|r| {
+            let (m, p) = (&r.summary, &r.summary.time_per_phase_s);
+            let phases = [p.assembly, p.solver_setup, p.solve, p.transport];
+            let other = m.wall_time_s - phases.iter().sum::<f64>();
+            (r.name.clone(), [&phases[..], &[other]].concat())
+        })
+        .collect();
+    output::plot::write_stacked_bars(
+        &format!("Wall time by phase, {nx} x {ny}, {jobs} job(s): {total:.2} s in total"),
+        "wall time of the run [s]",
+        &["assembly", "solver setup", "solve", "transport", "other"],
+        &bars,
+        &out.join("bench.png"),
+    )?;
+    let _ = writeln!(
+        s,
+        "\nwrote {}/bench.md, bench.csv and bench.png",
+        out.display()
+    );
     Ok(s)
 }

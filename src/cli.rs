@@ -136,7 +136,7 @@ enum Command {
         /// against it.
         #[arg(long, value_name = "BENCH_CSV")]
         reference: Option<PathBuf>,
-        /// Output folder for bench.md and bench.csv.
+        /// Output folder for bench.md, bench.csv and bench.png.
         #[arg(long, default_value = "out/bench")]
         out: PathBuf,
     },

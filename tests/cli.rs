@@ -500,8 +500,8 @@ fn study_of_the_clean_channel_shows_second_order() {
 }
 
 /// `bench` runs the eight scenes on two threads: every run gives exactly the Delta p and the steps
-/// of the same scene run alone (the threads share nothing), and bench.csv lists the eight scenes
-/// and the four closure-cost variants.
+/// of the same scene run alone (the threads share nothing), bench.csv lists the eight scenes
+/// and the four closure-cost variants, and bench.png is written.
 #[test]
 fn bench_on_two_jobs_matches_single_runs() {
     let dir = std::env::temp_dir().join(format!("proppant-bench-{}", std::process::id()));
@@ -521,6 +521,11 @@ fn bench_on_two_jobs_matches_single_runs() {
     };
     let out = bench(&dir, &["--jobs", "2"]).unwrap();
     assert!(out.contains("wall in total"), "{out}");
+    let png = std::fs::read(dir.join("bench.png")).unwrap();
+    assert!(
+        png.starts_with(b"\x89PNG\r\n\x1a\n"),
+        "bench.png is not a PNG"
+    );
     let csv = std::fs::read_to_string(dir.join("bench.csv")).unwrap();
     let rows: Vec<Vec<&str>> = csv
         .lines()

@@ -366,6 +366,30 @@ pub fn write_domain_plot(
     std::fs::rename(&tmp, path).map_err(|e| Error::io(path, e))
 }
 
+/// The label of a horizontal bar chart's row: the rows are the segments of the discrete axis
+/// 0..=n - 1, so that each label sits at the middle of its bar (on a plain integer axis it sat on
+/// the edge between two bars).
+fn row_label(labels: &[String], k: &SegmentValue<usize>) -> String {
+    match k {
+        SegmentValue::CenterOf(k) | SegmentValue::Exact(k) => labels.get(*k).cloned(),
+        SegmentValue::Last => None,
+    }
+    .unwrap_or_default()
+}
+
+/// Row k's bar from x = lo to hi, a few pixels narrower than its segment.
+fn bar(lo: f64, hi: f64, k: usize, style: ShapeStyle) -> Rectangle<(f64, SegmentValue<usize>)> {
+    let mut r = Rectangle::new(
+        [
+            (lo, SegmentValue::Exact(k)),
+            (hi, SegmentValue::Exact(k + 1)),
+        ],
+        style,
+    );
+    r.set_margin(3, 3, 0, 0);
+    r
+}
+
 /// A horizontal bar chart (one bar per label), written atomically.
 pub fn write_bar_chart(
     title: &str,
@@ -401,13 +425,13 @@ pub fn write_bar_chart(
                     .margin(15)
                     .x_label_area_size(40)
                     .y_label_area_size(230)
-                    .build_cartesian_2d($xr, 0..n)
+                    .build_cartesian_2d($xr, (0..n - 1).into_segmented())
                     .map_err(|e| plot_err(path, e))?;
                 chart
                     .configure_mesh()
                     .x_desc(xlabel)
                     .y_labels(n)
-                    .y_label_formatter(&|k: &usize| labels.get(*k).cloned().unwrap_or_default())
+                    .y_label_formatter(&|k| row_label(&labels, k))
                     .label_style(("sans-serif", 13))
                     .draw()
                     .map_err(|e| plot_err(path, e))?;
@@ -416,12 +440,7 @@ pub fn write_bar_chart(
                         bars.iter()
                             .enumerate()
                             .filter(|(_, b)| b.1.is_finite())
-                            .map(|(k, b)| {
-                                Rectangle::new(
-                                    [($lo, k), (b.1.max($lo), k + 1)],
-                                    Palette99::pick(k).filled(),
-                                )
-                            }),
+                            .map(|(k, b)| bar($lo, b.1.max($lo), k, Palette99::pick(k).filled())),
                     )
                     .map_err(|e| plot_err(path, e))?;
             }};
@@ -431,6 +450,71 @@ pub fn write_bar_chart(
         } else {
             draw!(0.0..vmax * 1.05, 0.0);
         }
+        root.present().map_err(|e| plot_err(path, e))?;
+    }
+    std::fs::rename(&tmp, path).map_err(|e| Error::io(path, e))
+}
+
+/// A horizontal stacked bar chart: one bar per row, its segments the row's values in the order
+/// of `series` (drawn from 0, one colour per series, with a legend), written atomically.
+/// Negative or non-finite values draw nothing.
+pub fn write_stacked_bars(
+    title: &str,
+    xlabel: &str,
+    series: &[&str],
+    rows: &[(String, Vec<f64>)],
+    path: &Path,
+) -> Result<()> {
+    register_font();
+    let tmp = temp_path(path);
+    let n = rows.len().max(1);
+    let seg = |v: f64| if v.is_finite() { v.max(0.0) } else { 0.0 };
+    let vmax = rows
+        .iter()
+        .map(|r| r.1.iter().map(|v| seg(*v)).sum::<f64>())
+        .fold(0.0, f64::max)
+        .max(1e-12);
+    {
+        let root = BitMapBackend::new(&tmp, (1000, (150 + 30 * n) as u32)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| plot_err(path, e))?;
+        let labels: Vec<String> = rows.iter().map(|r| r.0.clone()).collect();
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 18))
+            .margin(15)
+            .x_label_area_size(40)
+            .y_label_area_size(230)
+            .build_cartesian_2d(0.0..vmax * 1.3, (0..n - 1).into_segmented())
+            .map_err(|e| plot_err(path, e))?;
+        chart
+            .configure_mesh()
+            .x_desc(xlabel)
+            .y_labels(n)
+            .y_label_formatter(&|k| row_label(&labels, k))
+            .label_style(("sans-serif", 13))
+            .draw()
+            .map_err(|e| plot_err(path, e))?;
+        for (s, name) in series.iter().enumerate() {
+            let colour = Palette99::pick(s).to_rgba();
+            chart
+                .draw_series(rows.iter().enumerate().map(|(k, r)| {
+                    let lo: f64 = r.1.iter().take(s).map(|v| seg(*v)).sum();
+                    let hi = lo + r.1.get(s).map_or(0.0, |v| seg(*v));
+                    bar(lo, hi, k, colour.filled())
+                }))
+                .map_err(|e| plot_err(path, e))?
+                .label(*name)
+                .legend(move |(x, y)| {
+                    Rectangle::new([(x, y - 5), (x + 12, y + 5)], colour.filled())
+                });
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::LowerRight)
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 13))
+            .draw()
+            .map_err(|e| plot_err(path, e))?;
         root.present().map_err(|e| plot_err(path, e))?;
     }
     std::fs::rename(&tmp, path).map_err(|e| Error::io(path, e))
