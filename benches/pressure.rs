@@ -47,9 +47,9 @@ fn solvers(c: &mut Criterion) {
     }
 }
 
-/// Scaling of the best configuration (CG + multigrid at the default rtol) from 30k to 1e6
-/// unknowns, clean and packed, against Cholesky up to 481k: prints the iterations and the cost
-/// per unknown of a cold setup + solve.
+/// Scaling of the best configurations (CG + multigrid V-, K- and W-cycle at the default rtol)
+/// from 30k to 1e6 unknowns, clean and packed, against Cholesky up to 481k: prints the
+/// iterations and the cost per unknown of a cold setup + solve.
 fn scaling(c: &mut Criterion) {
     let sizes = [(301, 101), (601, 201), (1201, 401), (1733, 577)];
     for packed in [false, true] {
@@ -62,6 +62,10 @@ fn scaling(c: &mut Criterion) {
                 (
                     "cg+multigrid_kcycle",
                     toml::from_str(&format!("{mg}\nkcycle = true")).unwrap(),
+                ),
+                (
+                    "cg+multigrid_wcycle",
+                    toml::from_str(&format!("{mg}\ncycle_index = 2")).unwrap(),
                 ),
             ];
             if nx <= 1201 {

@@ -183,27 +183,34 @@ fn multigrid_variants_agree_with_cholesky() {
     }
 }
 
-/// The K-cycle's purpose is a mesh-independent iteration count: CG's cold iterations on the clean
-/// and the packed matrix may grow by at most one under 4x refinement in each direction (16x the
-/// unknowns; criterion measures 13 / 13 / 13 / 13 clean and 11 / 11 / 11 / 10 packed from 30k to
-/// 1e6 unknowns), while the V-cycle's grow by more (10 -> 12 on the clean matrix here, which
-/// this test rejects; 13 -> 20 in criterion).
+/// The K- and the W-cycle's purpose is a mesh-independent iteration count: CG's cold iterations
+/// on the clean and the packed matrix may grow by at most one under 4x refinement in each
+/// direction (16x the unknowns; `examples/multigrid_scan.rs` measures K 13 / 13 clean and 11 / 11
+/// packed, W 8 / 8 and 7 / 7, from 30k to 1e6 unknowns), while the V-cycle's grow by more (10 ->
+/// 12 on the clean matrix here, which this test rejects; 11 -> 15 from 30k to 1e6). The W-cycle
+/// with its coarse residual in f32 diverged on the packed matrix (the f64 residual fixed it).
 #[test]
-fn kcycle_iterations_do_not_grow_with_the_mesh() {
-    let spec: Box<dyn LinearSolverSpec> =
-        toml::from_str("type = \"cg\"\n[preconditioner]\ntype = \"multigrid\"\nkcycle = true")
-            .unwrap();
-    for kind in ["clean", "packed"] {
-        let mut its = Vec::new();
-        for (nx, ny) in [(75, 25), (300, 100)] {
-            let (a, b) = system(nx, ny, kind);
-            let mut s = spec.build(&a).unwrap();
-            s.setup(&a).unwrap();
-            let mut x = vec![0.0; a.n];
-            its.push(s.solve(&a, &b, &mut x).unwrap().iterations);
+fn k_and_w_cycle_iterations_do_not_grow_with_the_mesh() {
+    for cycle in ["kcycle = true", "cycle_index = 2"] {
+        let spec: Box<dyn LinearSolverSpec> = toml::from_str(&format!(
+            "type = \"cg\"\n[preconditioner]\ntype = \"multigrid\"\n{cycle}"
+        ))
+        .unwrap();
+        for kind in ["clean", "packed"] {
+            let mut its = Vec::new();
+            for (nx, ny) in [(75, 25), (300, 100)] {
+                let (a, b) = system(nx, ny, kind);
+                let mut s = spec.build(&a).unwrap();
+                s.setup(&a).unwrap();
+                let mut x = vec![0.0; a.n];
+                let st = s
+                    .solve(&a, &b, &mut x)
+                    .unwrap_or_else(|e| panic!("{cycle}, {kind} {nx}x{ny}: {e}"));
+                its.push(st.iterations);
+            }
+            eprintln!("{cycle}, {kind}: iterations {its:?}");
+            assert!(its[1] <= its[0] + 1, "{cycle}, {kind}: {its:?}");
         }
-        eprintln!("{kind}: K-cycle iterations {its:?}");
-        assert!(its[1] <= its[0] + 1, "{kind}: {its:?}");
     }
 }
 

@@ -39,7 +39,11 @@ pub struct Multigrid {
     /// runs; README, "Measured").
     #[serde(default = "default_over")]
     pub overcorrection: f64,
-    /// Coarse cycles per level: 1 = V-cycle, 2 = W-cycle.
+    /// Coarse cycles per level: 1 = V-cycle (default: the fastest at the paper's 30k unknowns),
+    /// 2 = W-cycle: iterations flat from 30k to 1e6 unknowns (cold CG on the benchmark matrices:
+    /// 8 / 8 clean, 7 / 7 packed, against the V-cycle's 11 / 15 and 11 / 13), 14% slower than
+    /// the V-cycle at 30k and 16-18% faster at 1e6 (`examples/multigrid_scan.rs`); in warm-started
+    /// runs the V-cycle's cheaper iterations catch up (README, "Measured").
     #[serde(default = "default_cycle_index")]
     pub cycle_index: usize,
     /// K-cycle (Notay & Vassilevski, Numer. Linear Algebra Appl. 15 (2008) 473-487): on every
@@ -851,9 +855,10 @@ struct Level<T: Real> {
     sa: SplitStencil<T>,
     x: Split<T>,
     b: Split<T>,
-    r: Split<T>,
-    /// The W-cycle's running coarse solution.
+    /// The W-cycle's running coarse solution, and its f64 work vectors in natural order
+    /// (empty without it): that solution, the right-hand side, and the residual.
     acc: Split<T>,
+    wc: [Vec<f64>; 3],
     /// The K-cycle's f64 work vectors in natural order (empty without it): d1, A d1, d2, A d2,
     /// and the right-hand side, then the residual r1.
     kc: [Vec<f64>; 5],
@@ -880,8 +885,8 @@ impl<T: Real> Level<T> {
             sa: SplitStencil::new(nx, ny),
             x: Split::new(nx, ny, true),
             b: Split::new(nx, ny, false),
-            r: Split::new(nx, ny, false),
             acc: Split::new(nx, ny, true),
+            wc: Default::default(),
             kc: Default::default(),
             rh: [vec![z; h], vec![z; h]],
             t: vec![z; nx],
@@ -1158,27 +1163,35 @@ impl<T: Real> MgPc<T> {
         }
         self.cycle(l + 1);
         // W-cycle (cycle_index 2): further coarse cycles on the coarse residual equation. Two
-        // steps of a symmetric iteration from zero are again a symmetric operator.
+        // steps of a symmetric iteration from zero are again a symmetric operator. The residual
+        // of the first step is formed in f64 with the f64 operator, as the K-cycle's products:
+        // with the rounded f32 one, the packed rows' cancellation was lost and CG diverged on
+        // the packed 301 x 101 matrix (NaN at 1733 x 577).
         if l + 2 < self.levels.len() {
-            for _ in 1..self.cycle_index {
+            for more in (1..self.cycle_index).rev() {
                 let c = &mut self.levels[l + 1];
-                c.acc.clone_from(&c.x);
-                let mut r = std::mem::take(&mut c.r.v);
-                for j in 0..c.x.ny {
-                    for (col, rv) in r.iter_mut().enumerate() {
-                        let k = j * c.r.stride;
-                        c.residual_row(j, col, &c.acc, &c.b, &mut rv[k..k + c.r.stride]);
-                    }
+                let n = c.a64.len();
+                if c.wc[0].len() != n {
+                    c.wc = std::array::from_fn(|_| vec![0.0; n]);
                 }
-                c.r.v = r;
-                std::mem::swap(&mut c.b, &mut c.r);
+                c.acc.clone_from(&c.x);
+                let [xs, bs, rs] = &mut c.wc;
+                c.x.get(xs, &mut c.t);
+                c.b.get(bs, &mut c.t);
+                c.a64.product(xs, rs);
+                for (r, b) in rs.iter_mut().zip(bs.iter()) {
+                    *r = *b - *r;
+                }
+                c.b.set(rs, |v| v, &mut c.t);
                 self.cycle(l + 1);
                 let c = &mut self.levels[l + 1];
-                std::mem::swap(&mut c.b, &mut c.r);
                 for (xv, av) in c.x.v.iter_mut().zip(&c.acc.v) {
                     for (x, a) in xv.iter_mut().zip(av) {
                         *x += *a;
                     }
+                }
+                if more > 1 {
+                    c.b.set(&c.wc[1], |v| v, &mut c.t);
                 }
             }
         }
