@@ -349,7 +349,11 @@ impl Transport {
             let mut over = false;
             for i in 0..end {
                 let net = fl[i] - fr[i] + fb[i] - ft[i];
-                out[i] = (mr[i] + s * net).clamp(0.0, cr[i]);
+                // f64::clamp's semantics (NaN passes) without its assertion, whose panic branch
+                // kept the loop scalar.
+                let v = mr[i] + s * net;
+                let v = if v < 0.0 { 0.0 } else { v };
+                out[i] = if v > cr[i] { cr[i] } else { v };
                 over |= mr[i] + net / a_dt > cr[i];
             }
             if over {
