@@ -577,15 +577,28 @@ pub(crate) fn step_bound(
         .fold(f64::INFINITY, |m, &v| if v < m { v } else { m })
 }
 
-/// The half-open range of a row's cells with C != 0 ((0, 0) if none).
+/// The half-open range of a row's cells with C != 0 ((0, 0) if none). Eight cells at a time (a
+/// branch-free test per block, which vectorises), then the cell within the block: the scan from
+/// the end crosses the clear fluid ahead of the front, and one compare-and-branch per cell cost
+/// a fifth of the flux computation.
 fn nonzero_range(row: &[f64]) -> (usize, usize) {
-    match row.iter().position(|v| *v != 0.0) {
-        Some(a) => (
-            a,
-            row.len() - row.iter().rev().position(|v| *v != 0.0).unwrap_or(0),
-        ),
-        None => (0, 0),
-    }
+    const B: usize = 8;
+    let any = |b: &[f64]| b.iter().fold(false, |a, v| a | (*v != 0.0));
+    let Some(a) = row
+        .chunks(B)
+        .position(any)
+        .map(|blk| blk * B + row[blk * B..].iter().position(|v| *v != 0.0).unwrap_or(0))
+    else {
+        return (0, 0);
+    };
+    // A nonzero cell exists, so some block from the end has one.
+    let end = row.rchunks(B).position(any).map_or(a + 1, |r| {
+        // rchunks: block r from the end covers [len - (r + 1) B, len - r B) clipped at 0.
+        let hi = row.len() - r * B;
+        let lo = hi.saturating_sub(B);
+        lo + row[lo..hi].iter().rposition(|v| *v != 0.0).unwrap_or(0) + 1
+    });
+    (a, end)
 }
 
 /// The hull of the non-empty ranges of rows j0..=j1 (rows past the last ignored); (nx, 0) if
@@ -800,6 +813,39 @@ mod tests {
     /// computed, for fields with clear rows, isolated cells, particles at the inlet and at the
     /// outlet, with and without bridging and settling, for every limiter, after a field with
     /// particles everywhere has filled the buffers.
+    /// The blocked scan finds the same range as a cell-by-cell one, for rows of 0-40 cells
+    /// (blocks of 8, partial last blocks) with nonzero cells anywhere, NaN counting as nonzero.
+    #[test]
+    fn nonzero_range_matches_a_plain_scan() {
+        let plain = |row: &[f64]| match row.iter().position(|v| *v != 0.0) {
+            Some(a) => (a, row.iter().rposition(|v| *v != 0.0).unwrap() + 1),
+            None => (0, 0),
+        };
+        let mut seed = 7u64;
+        for n in 0..=40 {
+            for _ in 0..200 {
+                let mut row = vec![0.0; n];
+                for v in row.iter_mut() {
+                    let u = lcg(&mut seed);
+                    *v = if u < 0.1 {
+                        u
+                    } else if u < 0.11 {
+                        f64::NAN
+                    } else {
+                        0.0
+                    };
+                }
+                assert_eq!(nonzero_range(&row), plain(&row), "{row:?}");
+            }
+            // Single nonzero cells at every position.
+            for k in 0..n {
+                let mut row = vec![0.0; n];
+                row[k] = 1.0;
+                assert_eq!(nonzero_range(&row), (k, k + 1), "n = {n}, k = {k}");
+            }
+        }
+    }
+
     #[test]
     fn clear_fluid_skipping_is_exact() {
         let law = Stokes::default();
