@@ -577,28 +577,34 @@ pub(crate) fn step_bound(
         .fold(f64::INFINITY, |m, &v| if v < m { v } else { m })
 }
 
-/// The half-open range of a row's cells with C != 0 ((0, 0) if none). Eight cells at a time (a
-/// branch-free test per block, which vectorises), then the cell within the block: the scan from
-/// the end crosses the clear fluid ahead of the front, and one compare-and-branch per cell cost
-/// a fifth of the flux computation.
+/// The half-open range of a row's cells with C != 0 ((0, 0) if none). Blocks of eight cells at
+/// a time (a branch-free test of a fixed-size block, which vectorises), then the cell within the
+/// block: the scan from the end crosses the clear fluid ahead of the front, and one
+/// compare-and-branch per cell cost a fifth of the flux computation.
 fn nonzero_range(row: &[f64]) -> (usize, usize) {
     const B: usize = 8;
-    let any = |b: &[f64]| b.iter().fold(false, |a, v| a | (*v != 0.0));
-    let Some(a) = row
-        .chunks(B)
-        .position(any)
-        .map(|blk| blk * B + row[blk * B..].iter().position(|v| *v != 0.0).unwrap_or(0))
-    else {
-        return (0, 0);
+    let nz = |v: &f64| *v != 0.0;
+    let any = |b: &[f64]| {
+        let b: &[f64; B] = b.try_into().expect("a block of B");
+        b.iter().fold(false, |a, v| a | nz(v))
     };
-    // A nonzero cell exists, so some block from the end has one.
-    let end = row.rchunks(B).position(any).map_or(a + 1, |r| {
-        // rchunks: block r from the end covers [len - (r + 1) B, len - r B) clipped at 0.
-        let hi = row.len() - r * B;
-        let lo = hi.saturating_sub(B);
-        lo + row[lo..hi].iter().rposition(|v| *v != 0.0).unwrap_or(0) + 1
-    });
-    (a, end)
+    let (n, tail) = (row.len(), row.len() % B);
+    let first = match row.chunks_exact(B).position(any) {
+        Some(k) => k * B + row[k * B..].iter().position(nz).unwrap_or(0),
+        None => match row[n - tail..].iter().position(nz) {
+            Some(i) => n - tail + i,
+            None => return (0, 0),
+        },
+    };
+    // rchunks_exact: block r covers [n - (r + 1) B, n - r B); the first `tail` cells are left.
+    let last = match row.rchunks_exact(B).position(any) {
+        Some(r) => {
+            let lo = n - (r + 1) * B;
+            lo + row[lo..lo + B].iter().rposition(nz).unwrap_or(0)
+        }
+        None => row[..tail].iter().rposition(nz).unwrap_or(first),
+    };
+    (first, last + 1)
 }
 
 /// The hull of the non-empty ranges of rows j0..=j1 (rows past the last ignored); (nx, 0) if
