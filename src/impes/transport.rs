@@ -815,10 +815,6 @@ mod tests {
         }
     }
 
-    /// Skipping clear fluid changes nothing: fluxes and both stages equal those with every face
-    /// computed, for fields with clear rows, isolated cells, particles at the inlet and at the
-    /// outlet, with and without bridging and settling, for every limiter, after a field with
-    /// particles everywhere has filled the buffers.
     /// The blocked scan finds the same range as a cell-by-cell one, for rows of 0-40 cells
     /// (blocks of 8, partial last blocks) with nonzero cells anywhere, NaN counting as nonzero.
     #[test]
@@ -852,6 +848,10 @@ mod tests {
         }
     }
 
+    /// Skipping clear fluid changes nothing: fluxes and both stages equal those with every face
+    /// computed, for fields with clear rows, isolated cells, particles at the inlet and at the
+    /// outlet, with and without bridging and settling, for every limiter, after a field with
+    /// particles everywhere has filled the buffers.
     #[test]
     fn clear_fluid_skipping_is_exact() {
         let law = Stokes::default();

@@ -41,9 +41,9 @@ pub struct Multigrid {
     pub overcorrection: f64,
     /// Coarse cycles per level: 1 = V-cycle (default: the fastest at the paper's 30k unknowns),
     /// 2 = W-cycle: iterations flat from 30k to 1e6 unknowns (cold CG on the benchmark matrices:
-    /// 8 / 8 clean, 7 / 7 packed, against the V-cycle's 11 / 15 and 11 / 13), 14% slower than
-    /// the V-cycle at 30k and 16-18% faster at 1e6 (`examples/multigrid_scan.rs`); in warm-started
-    /// runs the V-cycle's cheaper iterations catch up (README, "Measured").
+    /// 8 / 8 clean, 7 / 7 packed, against the V-cycle's 11 / 15 and 11 / 13), 7-24% slower than
+    /// the V-cycle at 30k and 14-18% faster at 1e6 (criterion's `scaling` group); in
+    /// warm-started runs the V-cycle's cheaper iterations win (README, "Measured").
     #[serde(default = "default_cycle_index")]
     pub cycle_index: usize,
     /// K-cycle (Notay & Vassilevski, Numer. Linear Algebra Appl. 15 (2008) 473-487): on every
