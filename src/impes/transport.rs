@@ -590,7 +590,7 @@ fn nonzero_range(row: &[f64]) -> (usize, usize) {
     };
     let (n, tail) = (row.len(), row.len() % B);
     let first = match row.chunks_exact(B).position(any) {
-        Some(k) => k * B + row[k * B..].iter().position(nz).unwrap_or(0),
+        Some(k) => k * B + row[k * B..(k + 1) * B].iter().position(nz).unwrap_or(0),
         None => match row[n - tail..].iter().position(nz) {
             Some(i) => n - tail + i,
             None => return (0, 0),

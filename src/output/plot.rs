@@ -377,6 +377,32 @@ fn row_label(labels: &[String], k: &SegmentValue<usize>) -> String {
     .unwrap_or_default()
 }
 
+/// The frame of a horizontal bar chart on `root`: caption, x range `xr` (linear or log: a
+/// macro, since the two are different coordinate types), one row per label on a segmented y axis
+/// ([`row_label`]), the mesh drawn. Evaluates to the chart; returns the error from the function.
+macro_rules! bar_frame {
+    ($root:expr, $title:expr, $xlabel:expr, $xr:expr, $labels:expr, $path:expr) => {{
+        let labels: &[String] = $labels;
+        let n = labels.len().max(1);
+        let mut chart = ChartBuilder::on($root)
+            .caption($title, ("sans-serif", 18))
+            .margin(15)
+            .x_label_area_size(40)
+            .y_label_area_size(230)
+            .build_cartesian_2d($xr, (0..n - 1).into_segmented())
+            .map_err(|e| plot_err($path, e))?;
+        chart
+            .configure_mesh()
+            .x_desc($xlabel)
+            .y_labels(n)
+            .y_label_formatter(&|k| row_label(labels, k))
+            .label_style(("sans-serif", 13))
+            .draw()
+            .map_err(|e| plot_err($path, e))?;
+        chart
+    }};
+}
+
 /// Row k's bar from x = lo to hi, a few pixels narrower than its segment.
 fn bar(lo: f64, hi: f64, k: usize, style: ShapeStyle) -> Rectangle<(f64, SegmentValue<usize>)> {
     let mut r = Rectangle::new(
@@ -420,21 +446,7 @@ pub fn write_bar_chart(
         let labels: Vec<String> = bars.iter().map(|b| b.0.clone()).collect();
         macro_rules! draw {
             ($xr:expr, $lo:expr) => {{
-                let mut chart = ChartBuilder::on(&root)
-                    .caption(title, ("sans-serif", 18))
-                    .margin(15)
-                    .x_label_area_size(40)
-                    .y_label_area_size(230)
-                    .build_cartesian_2d($xr, (0..n - 1).into_segmented())
-                    .map_err(|e| plot_err(path, e))?;
-                chart
-                    .configure_mesh()
-                    .x_desc(xlabel)
-                    .y_labels(n)
-                    .y_label_formatter(&|k| row_label(&labels, k))
-                    .label_style(("sans-serif", 13))
-                    .draw()
-                    .map_err(|e| plot_err(path, e))?;
+                let mut chart = bar_frame!(&root, title, xlabel, $xr, &labels, path);
                 chart
                     .draw_series(
                         bars.iter()
@@ -478,21 +490,7 @@ pub fn write_stacked_bars(
         let root = BitMapBackend::new(&tmp, (1000, (150 + 30 * n) as u32)).into_drawing_area();
         root.fill(&WHITE).map_err(|e| plot_err(path, e))?;
         let labels: Vec<String> = rows.iter().map(|r| r.0.clone()).collect();
-        let mut chart = ChartBuilder::on(&root)
-            .caption(title, ("sans-serif", 18))
-            .margin(15)
-            .x_label_area_size(40)
-            .y_label_area_size(230)
-            .build_cartesian_2d(0.0..vmax * 1.3, (0..n - 1).into_segmented())
-            .map_err(|e| plot_err(path, e))?;
-        chart
-            .configure_mesh()
-            .x_desc(xlabel)
-            .y_labels(n)
-            .y_label_formatter(&|k| row_label(&labels, k))
-            .label_style(("sans-serif", 13))
-            .draw()
-            .map_err(|e| plot_err(path, e))?;
+        let mut chart = bar_frame!(&root, title, xlabel, 0.0..vmax * 1.3, &labels, path);
         for (s, name) in series.iter().enumerate() {
             let colour = Palette99::pick(s).to_rgba();
             chart
