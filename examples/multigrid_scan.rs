@@ -8,14 +8,81 @@
 //! ```
 //!
 //! Each argument is one configuration: `key=value` pairs of `[linear_solver.preconditioner]`
-//! separated by `;` ("" = the defaults).
+//! separated by `;` ("" = the defaults). `--mtx A.mtx b.mtx` first scans a system exported by
+//! `proppant solvers SCENE --at T --export DIR` instead of the benchmark matrices.
 
 use std::time::Instant;
 
-use proppant::linsolve::LinearSolverSpec;
+use proppant::linsolve::{CsrMatrix, LinearSolverSpec};
+
+/// A symmetric Matrix Market file (lower triangle, as `solvers --export` writes it) and its
+/// right-hand side.
+fn read_system(a_path: &str, b_path: &str) -> Result<(CsrMatrix, Vec<f64>), String> {
+    let read = |p: &str| std::fs::read_to_string(p).map_err(|e| format!("{p}: {e}"));
+    let data = |s: &str| -> Vec<String> {
+        s.lines()
+            .filter(|l| !l.starts_with('%') && !l.trim().is_empty())
+            .map(str::to_owned)
+            .collect()
+    };
+    let bad = |p: &str, l: &str| format!("{p}: cannot read the line {l:?}");
+    let lines = data(&read(a_path)?);
+    let head: Vec<usize> = lines
+        .first()
+        .ok_or(format!("{a_path}: empty"))?
+        .split_whitespace()
+        .map(|t| t.parse().map_err(|_| bad(a_path, &lines[0])))
+        .collect::<Result<_, _>>()?;
+    let n = head[0];
+    let mut rows: Vec<Vec<(usize, f64)>> = vec![Vec::new(); n];
+    for l in &lines[1..] {
+        let t: Vec<&str> = l.split_whitespace().collect();
+        let (i, j, v): (usize, usize, f64) = match t[..] {
+            [i, j, v] => (
+                i.parse().map_err(|_| bad(a_path, l))?,
+                j.parse().map_err(|_| bad(a_path, l))?,
+                v.parse().map_err(|_| bad(a_path, l))?,
+            ),
+            _ => return Err(bad(a_path, l)),
+        };
+        rows[i - 1].push((j - 1, v));
+        if i != j {
+            rows[j - 1].push((i - 1, v));
+        }
+    }
+    for r in &mut rows {
+        r.sort_by_key(|e| e.0);
+    }
+    let pattern: Vec<Vec<usize>> = rows
+        .iter()
+        .map(|r| r.iter().map(|e| e.0).collect())
+        .collect();
+    let mut a = CsrMatrix::from_rows(&pattern);
+    a.vals = rows.iter().flatten().map(|e| e.1).collect();
+    let b: Vec<f64> = data(&read(b_path)?)[1..]
+        .iter()
+        .map(|l| l.trim().parse().map_err(|_| bad(b_path, l)))
+        .collect::<Result<_, _>>()?;
+    if b.len() != n {
+        return Err(format!("{b_path}: {} values for {n} unknowns", b.len()));
+    }
+    Ok((a, b))
+}
 
 fn main() {
-    let configs: Vec<String> = std::env::args().skip(1).collect();
+    let mut configs: Vec<String> = std::env::args().skip(1).collect();
+    let file = if configs.first().map(String::as_str) == Some("--mtx") && configs.len() >= 3 {
+        let ab: Vec<String> = configs.drain(..3).skip(1).collect();
+        match read_system(&ab[0], &ab[1]) {
+            Ok(s) => Some(s),
+            Err(e) => {
+                eprintln!("{e}");
+                std::process::exit(2);
+            }
+        }
+    } else {
+        None
+    };
     let configs = if configs.is_empty() {
         vec![String::new()]
     } else {
@@ -38,9 +105,22 @@ fn main() {
             }
         })
         .collect();
-    for (nx, ny) in [(301, 101), (1733, 577)] {
-        for packed in [false, true] {
-            let (a, b) = proppant::solvers_study::model_system(nx, ny, packed);
+    let systems: Vec<(String, CsrMatrix, Vec<f64>)> = match file {
+        Some((a, b)) => vec![("file".into(), a, b)],
+        None => [(301, 101), (1733, 577)]
+            .iter()
+            .flat_map(|&(nx, ny)| {
+                [false, true].map(|packed| {
+                    let (a, b) = proppant::solvers_study::model_system(nx, ny, packed);
+                    let kind = if packed { "packed" } else { "clean" };
+                    (format!("{nx}x{ny} {kind:<6}"), a, b)
+                })
+            })
+            .collect(),
+    };
+    {
+        for (name, a, b) in &systems {
+            let (a, b) = (a, &b[..]);
             for (cfg, spec) in &specs {
                 let mut s = match spec.build(&a) {
                     Ok(s) => s,
@@ -66,8 +146,7 @@ fn main() {
                     iterations = st.iterations;
                 }
                 println!(
-                    "{nx}x{ny} {:<6} [{cfg}]: {iterations} iterations, {:.2} ms, {:.0} ns per unknown",
-                    if packed { "packed" } else { "clean" },
+                    "{name} [{cfg}]: {iterations} iterations, {:.2} ms, {:.0} ns per unknown",
                     best * 1e3,
                     best * 1e9 / a.n as f64
                 );

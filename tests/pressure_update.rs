@@ -47,12 +47,16 @@ fn divergence(sim: &Simulation<'_>) -> f64 {
 
 /// Neutral particles in the linear channel: every column has one C, so the flow stays 1D and the
 /// fluxes do not change (only the pressure does). The update then solves a handful of times, and
-/// the result equals the every-step run to the Krylov tolerance (rtol 1e-8).
+/// the result equals the every-step run to the Krylov tolerance, set to 1e-8 here (the scene's
+/// 1e-6 would leave solve-to-solve noise of that size in the predictor's error).
 #[test]
 fn steady_fluxes_need_few_solves() {
-    let (dp0, steps0, solves0, _) = run("linear-neutral-standard", &[]);
-    let (dp, steps, solves, change) =
-        run("linear-neutral-standard", &["numerics.pressure_tol=1e-3"]);
+    let tol = "linear_solver.rtol=1e-8";
+    let (dp0, steps0, solves0, _) = run("linear-neutral-standard", &[tol]);
+    let (dp, steps, solves, change) = run(
+        "linear-neutral-standard",
+        &[tol, "numerics.pressure_tol=1e-3"],
+    );
     assert_eq!(steps, steps0);
     assert_eq!(solves0, steps0 + 1);
     assert!(
