@@ -276,7 +276,10 @@ pub struct Simulation<'s> {
     /// Per row, the columns with C != 0 and those the step bound covers (`stable_dt`).
     extent: Vec<(usize, usize)>,
     reach: Vec<(usize, usize)>,
+    /// The compressed-row pressure matrix; `matrix_stale`: its values are not those of the
+    /// last assembly (the solver took them as a `FivePoint`).
     matrix: CsrMatrix,
+    matrix_stale: bool,
     rhs: Vec<f64>,
     solver: Box<dyn LinearSolver>,
     transport: Transport,
@@ -516,6 +519,7 @@ impl<'s> Simulation<'s> {
             reach: Vec::with_capacity(grid.ny),
             rhs: vec![0.0; n],
             matrix,
+            matrix_stale: false,
             solver,
             m1: vec![0.0; n],
             c1: vec![0.0; n],
@@ -608,7 +612,11 @@ impl<'s> Simulation<'s> {
     }
 
     /// The pressure matrix of the last assembly (for solver studies).
-    pub fn matrix(&self) -> &CsrMatrix {
+    pub fn matrix(&mut self) -> &CsrMatrix {
+        if self.matrix_stale {
+            self.trans.five_point(&self.grid).fill(&mut self.matrix);
+            self.matrix_stale = false;
+        }
         &self.matrix
     }
 
@@ -774,7 +782,6 @@ impl<'s> Simulation<'s> {
         pressure::assemble(
             &inp,
             &mut self.trans,
-            &mut self.matrix,
             &mut self.rhs,
             &mut self.p_out,
             &mut self.p_h,
@@ -787,12 +794,24 @@ impl<'s> Simulation<'s> {
     fn solve_assembled(&mut self) -> Result<SolveStats> {
         let sc = self.scene;
         let label = || sc.linear_solver.label();
-        self.solver
-            .setup(&self.matrix)
-            .map_err(|msg| Error::Solver {
-                solver: label(),
-                msg,
-            })?;
+        // A solver that stores the five-point form itself (CG + multigrid) takes it from the
+        // transmissibilities; the compressed rows are then filled only on demand (`matrix`).
+        let fp = self.trans.five_point(&self.grid);
+        let setup = match self.solver.setup_five_point(&fp) {
+            Some(r) => {
+                self.matrix_stale = true;
+                r
+            }
+            None => {
+                fp.fill(&mut self.matrix);
+                self.matrix_stale = false;
+                self.solver.setup(&self.matrix)
+            }
+        };
+        setup.map_err(|msg| Error::Solver {
+            solver: label(),
+            msg,
+        })?;
         self.guess.extrapolate(self.time, &mut self.p_dev);
         let stats = self
             .solver

@@ -103,6 +103,90 @@ impl CsrMatrix {
     }
 }
 
+/// A five-point matrix on an nx x ny grid (cells x fastest) given by its face
+/// transmissibilities, the form the pressure assembly computes: `tx` on the x-faces
+/// ((nx + 1) per row, `Grid::xface` order), `ty` on the y-faces (nx per row, ny + 1 rows,
+/// `Grid::yface` order). Row k = j nx + i holds -ty[south] at k - nx, -tx[west] at k - 1, the
+/// sum ts + tw + te + tn (in that order) at k, -tx[east] at k + 1 and -ty[north] at k + nx; a
+/// neighbour outside the grid has no entry, and its face's value (the outlet's Dirichlet
+/// half-cell term, 0 on the inlet and the walls) enters the diagonal only. Symmetric by
+/// construction.
+#[derive(Debug, Clone, Copy)]
+pub struct FivePoint<'a> {
+    /// Cells along x.
+    pub nx: usize,
+    /// Cells along y.
+    pub ny: usize,
+    /// x-face transmissibilities.
+    pub tx: &'a [f64],
+    /// y-face transmissibilities.
+    pub ty: &'a [f64],
+}
+
+impl FivePoint<'_> {
+    /// Writes the values into `a`, which must have the five-point pattern of the grid
+    /// (`Grid::five_point_rows`).
+    pub fn fill(&self, a: &mut CsrMatrix) {
+        let (nx, ny, tx, ty) = (self.nx, self.ny, self.tx, self.ty);
+        let cell = |vals: &mut [f64], i: usize, j: usize| {
+            let k = j * nx + i;
+            let (fs, fw) = (k, k + j);
+            let (ts, tw, te, tn) = (ty[fs], tx[fw], tx[fw + 1], ty[fs + nx]);
+            let mut pos = a.row_ptr[k];
+            if j > 0 {
+                vals[pos] = -ts;
+                pos += 1;
+            }
+            if i > 0 {
+                vals[pos] = -tw;
+                pos += 1;
+            }
+            vals[pos] = ts + tw + te + tn;
+            pos += 1;
+            if i + 1 < nx {
+                vals[pos] = -te;
+                pos += 1;
+            }
+            if j + 1 < ny {
+                vals[pos] = -tn;
+            }
+        };
+        let mut vals = std::mem::take(&mut a.vals);
+        for j in 0..ny {
+            cell(&mut vals, 0, j);
+            if nx > 2 {
+                // Interior cells of a row all hold west, centre and east: fixed-size chunks, no
+                // per-entry branches.
+                let (south, north) = (usize::from(j > 0), j + 1 < ny);
+                let (o, f) = (j * nx, j * (nx + 1));
+                let len = 3 + south + usize::from(north);
+                let row = &mut vals[a.row_ptr[o + 1]..a.row_ptr[o + nx - 1]];
+                let (tw, te) = (&tx[f + 1..f + nx - 1], &tx[f + 2..f + nx]);
+                let (ts, tn) = (&ty[o + 1..o + nx - 1], &ty[o + nx + 1..o + 2 * nx - 1]);
+                for ((c, (tw, te)), (ts, tn)) in row
+                    .chunks_exact_mut(len)
+                    .zip(tw.iter().zip(te))
+                    .zip(ts.iter().zip(tn))
+                {
+                    if south == 1 {
+                        c[0] = -ts;
+                    }
+                    c[south] = -tw;
+                    c[south + 1] = ts + tw + te + tn;
+                    c[south + 2] = -te;
+                    if north {
+                        c[south + 3] = -tn;
+                    }
+                }
+            }
+            if nx > 1 {
+                cell(&mut vals, nx - 1, j);
+            }
+        }
+        a.vals = vals;
+    }
+}
+
 /// Why a solve stopped.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -138,6 +222,13 @@ pub trait LinearSolver: Send {
     fn setup(&mut self, a: &CsrMatrix) -> Result<(), String>;
     /// Solves A x = b; `x` holds the initial guess on entry. Errors if it did not converge.
     fn solve(&mut self, a: &CsrMatrix, b: &[f64], x: &mut [f64]) -> Result<SolveStats, String>;
+    /// Takes the matrix of this step as a [`FivePoint`] instead of compressed rows, for a
+    /// solver that stores it in that form anyway (CG with multigrid): then the caller need not
+    /// fill the compressed-row values, and the next `solve` reads only the dimension of its `a`.
+    /// None (the default): not supported, call `setup` with the filled matrix.
+    fn setup_five_point(&mut self, _fp: &FivePoint<'_>) -> Option<Result<(), String>> {
+        None
+    }
 }
 
 /// Serialisable solver choice (`[linear_solver] type = "..."`).
@@ -178,6 +269,11 @@ pub trait Preconditioner: Send {
     /// z = M^{-1} r, returning also (z . r, z . q) from the pass that writes z (CG's flexible
     /// beta); None if it has no such pass, and then z is untouched.
     fn apply_dot2(&mut self, _r: &[f64], _z: &mut [f64], _q: &[f64]) -> Option<(f64, f64)> {
+        None
+    }
+    /// `setup` from a [`FivePoint`], for one that holds the operator itself (`apply_operator`
+    /// then multiplies by it); None if not supported.
+    fn setup_five_point(&mut self, _fp: &FivePoint<'_>) -> Option<Result<(), String>> {
         None
     }
     /// ||A||_inf of the matrix of the last `setup`, if the preconditioner computed it anyway.

@@ -264,3 +264,69 @@ fn lagged_multigrid_rebuilds_when_iterations_grow() {
     assert_eq!(rebuilt, fresh_its);
     assert_eq!(x, fresh_x, "a rebuilt hierarchy is the fresh one");
 }
+
+/// CG + multigrid set up from the face transmissibilities (`setup_five_point`, what a run does)
+/// solves exactly as when set up from the compressed rows of the same matrix, bit for bit (the
+/// same operator values), and its solve reads no compressed-row values (here all zero). Solvers
+/// that multiply by the compressed rows themselves decline the five-point form.
+#[test]
+fn five_point_setup_equals_compressed_rows() {
+    use proppant::impes::pressure::{PressureInputs, Transmissibility, assemble};
+    for packed in [false, true] {
+        let g = Grid::new(61, 21, 0.2);
+        let (xc, _) = g.cell_centres();
+        let mob: Vec<f64> = xc
+            .iter()
+            .map(|&x| {
+                let w = 1.0 - 0.7 * x;
+                if packed && (0.65..0.714).contains(&x) {
+                    w * 2.26e-7
+                } else {
+                    w * w * w / 12.0
+                }
+            })
+            .collect();
+        let inlet = vec![g.dy; g.ny];
+        let inp = PressureInputs {
+            grid: &g,
+            mob: &mob,
+            rho: None,
+            bu: 0.0,
+            inlet: &inlet,
+            source: None,
+        };
+        let mut t = Transmissibility::new(&g);
+        let (mut b, mut p_out) = (vec![0.0; g.cells()], vec![0.0; g.ny]);
+        assemble(&inp, &mut t, &mut b, &mut p_out, &mut []);
+        let empty = CsrMatrix::from_rows(&g.five_point_rows());
+        let mut a = empty.clone();
+        t.five_point(&g).fill(&mut a);
+        let spec: Box<dyn LinearSolverSpec> =
+            toml::from_str("type = \"cg\"\n[preconditioner]\ntype = \"multigrid\"").unwrap();
+        let mut rows = spec.build(&a).unwrap();
+        rows.setup(&a).unwrap();
+        let mut x_rows = vec![0.0; g.cells()];
+        let st_rows = rows.solve(&a, &b, &mut x_rows).unwrap();
+        let mut faces = spec.build(&empty).unwrap();
+        faces.setup_five_point(&t.five_point(&g)).unwrap().unwrap();
+        let mut x_faces = vec![0.0; g.cells()];
+        let st_faces = faces.solve(&empty, &b, &mut x_faces).unwrap();
+        assert_eq!(st_rows.iterations, st_faces.iterations, "packed {packed}");
+        assert!(
+            x_rows
+                .iter()
+                .zip(&x_faces)
+                .all(|(p, q)| p.to_bits() == q.to_bits()),
+            "packed {packed}: the solutions differ"
+        );
+        for other in [
+            "type = \"bicgstab\"\n[preconditioner]\ntype = \"multigrid\"\nprecision = \"f64\"",
+            "type = \"cg\"\n[preconditioner]\ntype = \"jacobi\"",
+            "type = \"cholesky\"",
+        ] {
+            let spec: Box<dyn LinearSolverSpec> = toml::from_str(other).unwrap();
+            let mut s = spec.build(&a).unwrap();
+            assert!(s.setup_five_point(&t.five_point(&g)).is_none(), "{other}");
+        }
+    }
+}

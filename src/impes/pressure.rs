@@ -12,7 +12,7 @@
 //! stratification gives p' = 0 and zero fluxes exactly, not just to the solver's round-off.
 
 use crate::grid::Grid;
-use crate::linsolve::CsrMatrix;
+use crate::linsolve::{CsrMatrix, FivePoint};
 
 /// Harmonic mean 2ab / (a + b) (0 if both are 0).
 #[inline]
@@ -80,6 +80,17 @@ impl Transmissibility {
         }
     }
 
+    /// The matrix: the diagonal sums the four faces (absent faces hold 0: the inlet face
+    /// carries a given flux, walls none; the outlet face holds the Dirichlet half-cell term).
+    pub fn five_point(&self, g: &Grid) -> FivePoint<'_> {
+        FivePoint {
+            nx: g.nx,
+            ny: g.ny,
+            tx: &self.tx,
+            ty: &self.ty,
+        }
+    }
+
     /// Fills both from the cell mobilities, row by row (unit stride, vectorised).
     fn compute(&mut self, g: &Grid, mob: &[f64]) {
         let (nx, ny) = (g.nx, g.ny);
@@ -104,14 +115,13 @@ impl Transmissibility {
     }
 }
 
-/// Fills the values of `a` (fixed five-point pattern), the transmissibilities `t`, the
+/// Fills the transmissibilities `t` (the matrix: [`Transmissibility::five_point`]), the
 /// right-hand side for the deviation p' from `p_h` (see the module docs; `p_h` is computed here
 /// when gravity is on and left untouched otherwise) and the outlet Dirichlet profile `p_out` (one
 /// per row).
 pub fn assemble(
     inp: &PressureInputs<'_>,
     t: &mut Transmissibility,
-    a: &mut CsrMatrix,
     rhs: &mut [f64],
     p_out: &mut [f64],
     p_h: &mut [f64],
@@ -154,66 +164,6 @@ pub fn assemble(
         }
         None => p_out.fill(0.0),
     }
-    // Every entry of the pattern is written: [k - nx], [k - 1], k, [k + 1], [k + nx]. The
-    // diagonal sums the four faces in that order (absent faces hold 0: the inlet face carries a
-    // given flux, walls none; the outlet face holds the Dirichlet half-cell term).
-    let (tx, ty) = (&t.tx, &t.ty);
-    let cell = |vals: &mut [f64], i: usize, j: usize| {
-        let k = g.cell(i, j);
-        let (fs, fw) = (g.yface(i, j), g.xface(i, j));
-        let (ts, tw, te, tn) = (ty[fs], tx[fw], tx[fw + 1], ty[fs + nx]);
-        let mut pos = a.row_ptr[k];
-        if j > 0 {
-            vals[pos] = -ts;
-            pos += 1;
-        }
-        if i > 0 {
-            vals[pos] = -tw;
-            pos += 1;
-        }
-        vals[pos] = ts + tw + te + tn;
-        pos += 1;
-        if i + 1 < nx {
-            vals[pos] = -te;
-            pos += 1;
-        }
-        if j + 1 < ny {
-            vals[pos] = -tn;
-        }
-    };
-    let mut vals = std::mem::take(&mut a.vals);
-    for j in 0..ny {
-        cell(&mut vals, 0, j);
-        if nx > 2 {
-            // Interior cells of a row all hold west, centre and east: fixed-size chunks, no
-            // per-entry branches.
-            let (south, north) = (usize::from(j > 0), j + 1 < ny);
-            let (o, f) = (j * nx, j * (nx + 1));
-            let len = 3 + south + usize::from(north);
-            let row = &mut vals[a.row_ptr[o + 1]..a.row_ptr[o + nx - 1]];
-            let (tw, te) = (&tx[f + 1..f + nx - 1], &tx[f + 2..f + nx]);
-            let (ts, tn) = (&ty[o + 1..o + nx - 1], &ty[o + nx + 1..o + 2 * nx - 1]);
-            for ((c, (tw, te)), (ts, tn)) in row
-                .chunks_exact_mut(len)
-                .zip(tw.iter().zip(te))
-                .zip(ts.iter().zip(tn))
-            {
-                if south == 1 {
-                    c[0] = -ts;
-                }
-                c[south] = -tw;
-                c[south + 1] = ts + tw + te + tn;
-                c[south + 2] = -te;
-                if north {
-                    c[south + 3] = -tn;
-                }
-            }
-        }
-        if nx > 1 {
-            cell(&mut vals, nx - 1, j);
-        }
-    }
-    a.vals = vals;
 }
 
 /// The pressure system of a mobility field without gravity, for solver studies and tests:
@@ -235,7 +185,8 @@ pub fn system_without_gravity(
     let mut a = CsrMatrix::from_rows(&grid.five_point_rows());
     let (mut b, mut p_out) = (vec![0.0; grid.cells()], vec![0.0; grid.ny]);
     let mut t = Transmissibility::new(grid);
-    assemble(&inp, &mut t, &mut a, &mut b, &mut p_out, &mut []);
+    assemble(&inp, &mut t, &mut b, &mut p_out, &mut []);
+    t.five_point(grid).fill(&mut a);
     (a, b)
 }
 

@@ -7,8 +7,8 @@
 use serde::{Deserialize, Serialize};
 
 use super::{
-    Converged, CsrMatrix, Ic0, LinearSolver, LinearSolverSpec, Preconditioner, PreconditionerSpec,
-    SolveStats, dot, dot2, timed,
+    Converged, CsrMatrix, FivePoint, Ic0, LinearSolver, LinearSolverSpec, Preconditioner,
+    PreconditionerSpec, SolveStats, dot, dot2, timed,
 };
 use crate::ParamError;
 use crate::registry::Kind;
@@ -490,6 +490,18 @@ impl LinearSolver for KrylovSolver {
         });
         r
     }
+    fn setup_five_point(&mut self, fp: &FivePoint<'_>) -> Option<Result<(), String>> {
+        // BiCGStab and GMRES multiply by the compressed rows themselves; CG only through
+        // `product`, which the preconditioner serves when it holds the operator.
+        if !matches!(self.method, Method::Cg) {
+            return None;
+        }
+        let (r, t) = timed(|| self.pc.setup_five_point(fp));
+        let r = r?;
+        self.setup_s += t;
+        self.anorm = self.pc.operator_inf_norm()?;
+        Some(r)
+    }
     fn solve(&mut self, a: &CsrMatrix, b: &[f64], x: &mut [f64]) -> Result<SolveStats, String> {
         let bn = norm(b);
         let stop = Stop {
@@ -534,7 +546,7 @@ impl LinearSolver for KrylovSolver {
             }
             Err(format!(
                 "the true residual {:e} stays above the tolerance {:e} (and the round-off floor {:e}) after 4 restarts {last_err}",
-                a.relative_residual(b, x),
+                true_residual(self.pc.as_ref(), a, b, x, &mut self.tmp) / bn,
                 self.rtol,
                 stop.floor(x) / bn
             ))

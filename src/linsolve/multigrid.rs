@@ -18,7 +18,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::{CsrMatrix, Preconditioner, PreconditionerSpec, dot};
+use super::{CsrMatrix, FivePoint, Preconditioner, PreconditionerSpec, dot};
 use crate::registry::Kind;
 
 /// Geometric multigrid V-cycle (see the module docs).
@@ -1285,12 +1285,49 @@ impl<T: Real> MgPc<T> {
     }
 }
 
-impl<T: Real> Preconditioner for MgPc<T> {
-    fn setup(&mut self, a: &CsrMatrix) -> Result<(), String> {
-        // The finest operator and its smoother are always the current matrix's (CG multiplies
-        // by it; a cell that packed is smoothed with its new coefficients); a lagged hierarchy
-        // keeps only the coarse levels.
-        self.map.load(a, &mut self.levels[0].a64)?;
+impl<T: Real> MgPc<T> {
+    /// The finest operator from face transmissibilities, as `CsrMap::load` reads it from the
+    /// compressed rows of the same matrix (same values: d sums the faces in the order
+    /// `FivePoint::fill` does), without the symmetry test (symmetric by construction).
+    fn load_five_point(&mut self, fp: &FivePoint<'_>) -> Result<(), String> {
+        let (nx, ny) = (self.map.nx, self.map.ny);
+        if fp.nx != nx
+            || fp.ny != ny
+            || fp.tx.len() != (nx + 1) * ny
+            || fp.ty.len() != nx * (ny + 1)
+        {
+            return Err(format!(
+                "multigrid was built for {nx} x {ny} cells, given a {} x {} five-point matrix",
+                fp.nx, fp.ny
+            ));
+        }
+        let s = &mut self.levels[0].a64;
+        for j in 0..ny {
+            let (o, f) = (j * nx, j * (nx + 1));
+            let (tw, te) = (&fp.tx[f..f + nx], &fp.tx[f + 1..f + nx + 1]);
+            let (ts, tn) = (&fp.ty[o..o + nx], &fp.ty[o + nx..o + 2 * nx]);
+            let (d, e, n) = (
+                &mut s.d[o..o + nx],
+                &mut s.e[o..o + nx],
+                &mut s.n[o..o + nx],
+            );
+            for i in 0..nx {
+                d[i] = ts[i] + tw[i] + te[i] + tn[i];
+                e[i] = -te[i];
+                n[i] = -tn[i];
+            }
+            // No east neighbour in the last column (its face is the outlet's Dirichlet term),
+            // no north one in the top row.
+            e[nx - 1] = 0.0;
+            if j + 1 == ny {
+                n.fill(0.0);
+            }
+        }
+        Ok(())
+    }
+
+    /// `setup` after the finest operator was loaded.
+    fn setup_loaded(&mut self) -> Result<(), String> {
         self.levels[0].refresh(0)?;
         if !self.stale {
             return Ok(());
@@ -1310,6 +1347,19 @@ impl<T: Real> Preconditioner for MgPc<T> {
         }
         let last = self.levels.last().ok_or("empty hierarchy")?;
         self.coarse.factor(&last.a64)
+    }
+}
+
+impl<T: Real> Preconditioner for MgPc<T> {
+    fn setup(&mut self, a: &CsrMatrix) -> Result<(), String> {
+        // The finest operator and its smoother are always the current matrix's (CG multiplies
+        // by it; a cell that packed is smoothed with its new coefficients); a lagged hierarchy
+        // keeps only the coarse levels.
+        self.map.load(a, &mut self.levels[0].a64)?;
+        self.setup_loaded()
+    }
+    fn setup_five_point(&mut self, fp: &FivePoint<'_>) -> Option<Result<(), String>> {
+        Some(self.load_five_point(fp).and_then(|_| self.setup_loaded()))
     }
     fn apply(&mut self, r: &[f64], z: &mut [f64]) {
         self.cycle_on(r);
