@@ -309,15 +309,16 @@ pub struct Simulation<'s> {
 /// Whether `pred` holds for every value. The lanes do not short-circuit, so the scan
 /// vectorises (an early exit is a branch per value); the time loop's checks all pass but once.
 fn all_hold(v: &[f64], pred: impl Fn(f64) -> bool) -> bool {
-    let mut ok = [true; 4];
+    // The lanes' flags as 0.0 / 1.0 selects: bool lanes were packed into bytes one by one.
+    let mut ok = [1.0f64; 4];
     let chunks = v.chunks_exact(4);
     let tail = chunks.remainder().iter().all(|x| pred(*x));
     for c in chunks {
         for l in 0..4 {
-            ok[l] &= pred(c[l]);
+            ok[l] = if pred(c[l]) { ok[l] } else { 0.0 };
         }
     }
-    tail && ok.iter().all(|o| *o)
+    tail && ok.iter().all(|o| *o == 1.0)
 }
 
 /// The sum in four lanes (vectorised; the order differs from a running sum by round-off).
@@ -1217,7 +1218,24 @@ impl<'s> Simulation<'s> {
 
 #[cfg(test)]
 mod tests {
-    use super::{Guess, Simulation};
+    use super::{Guess, Simulation, all_hold};
+
+    /// The time loop's finiteness checks: one bad value anywhere (in the lanes or the tail)
+    /// fails them.
+    #[test]
+    fn all_hold_finds_one_bad_value() {
+        let good = |m: f64| m.is_finite() & (m > 0.0);
+        let v = vec![1.0; 23];
+        assert!(all_hold(&v, good));
+        assert!(all_hold(&[], good));
+        for bad in [f64::NAN, f64::INFINITY, 0.0, -1.0] {
+            for k in [0, 5, 19, 22] {
+                let mut w = v.clone();
+                w[k] = bad;
+                assert!(!all_hold(&w, good), "{bad} at {k}");
+            }
+        }
+    }
 
     /// A cubic in time is extrapolated exactly (to round-off) from four solves at uneven times,
     /// and lower degrees are used while fewer solves lie behind.
