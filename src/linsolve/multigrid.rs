@@ -910,7 +910,9 @@ impl<T: Real> Level<T> {
         let (o64, ot) = (&mut o64[..nx], &mut ot[..nx]);
         let [et, nt, dt, inv] = &mut self.rows;
         let (et, nt, dt, inv) = (&mut et[..nx], &mut nt[..nx], &mut dt[..nx], &mut inv[..nx]);
-        let (mut bad4, mut norm4) = ([false; 4], [0.0f64; 4]);
+        // The diagonal check's lane flags as 0.0 / 1.0 selects (bool lanes went through
+        // setbe / or one by one).
+        let (mut good4, mut norm4) = ([1.0f64; 4], [0.0f64; 4]);
         for j in 0..ny {
             let o = j * nx;
             let (e, n) = (&s.e[o..o + nx], &s.n[o..o + nx]);
@@ -944,13 +946,13 @@ impl<T: Real> Level<T> {
             let n4 = nx - nx % 4;
             for (dc, oc) in d[..n4].chunks_exact(4).zip(o64[..n4].chunks_exact(4)) {
                 for l in 0..4 {
-                    bad4[l] |= !(dc[l] > 0.0);
+                    good4[l] = if dc[l] > 0.0 { good4[l] } else { 0.0 };
                     let row = dc[l].abs() + oc[l];
                     norm4[l] = if row > norm4[l] { row } else { norm4[l] };
                 }
             }
             for i in n4..nx {
-                bad4[0] |= !(d[i] > 0.0);
+                good4[0] = if d[i] > 0.0 { good4[0] } else { 0.0 };
                 let row = d[i].abs() + o64[i];
                 norm4[0] = if row > norm4[0] { row } else { norm4[0] };
             }
@@ -965,7 +967,7 @@ impl<T: Real> Level<T> {
             }
         }
         self.inf_norm = norm4.iter().fold(0.0, |m, v| if *v > m { *v } else { m });
-        if bad4.iter().any(|b| *b) {
+        if good4.iter().any(|g| *g != 1.0) {
             let k = s.d.iter().position(|d| !(*d > 0.0)).unwrap_or(0);
             return Err(format!(
                 "multigrid level {l}: diagonal {k} is {}, not > 0",
@@ -1676,6 +1678,28 @@ mod tests {
             assert!(e.contains("symmetric") && e.contains(pair), "{e}");
             a.vals[a.row_ptr[9] + entry] = v;
             pc.setup(&a).unwrap();
+        }
+    }
+
+    /// A diagonal that is not > 0 (zero, negative, NaN), in the lanes or the row's tail, is
+    /// named in the setup's error, and a good matrix sets up again afterwards.
+    #[test]
+    fn bad_diagonal_is_an_error() {
+        let g = crate::grid::Grid::new(7, 5, 0.2);
+        let mob: Vec<f64> = (0..g.cells()).map(|k| 1.0 + 0.1 * k as f64).collect();
+        let inlet = vec![g.dy; g.ny];
+        let (mut a, _) = crate::impes::pressure::system_without_gravity(&g, &mob, &inlet, None);
+        let mut pc = Multigrid::default().build(&a).unwrap();
+        pc.setup(&a).unwrap();
+        for k in [9, 13] {
+            for bad in [0.0, -1.0, f64::NAN] {
+                let v = a.vals[a.diag[k]];
+                a.vals[a.diag[k]] = bad;
+                let e = pc.setup(&a).unwrap_err();
+                assert!(e.contains(&format!("diagonal {k} is")), "{e}");
+                a.vals[a.diag[k]] = v;
+                pc.setup(&a).unwrap();
+            }
         }
     }
 
