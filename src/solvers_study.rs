@@ -19,9 +19,15 @@ use crate::scene::Scene;
 /// the packed-bed mobility w 2.26e-5 / 100 (about 1e6 below its neighbours, as near a bridge).
 pub fn model_system(nx: usize, ny: usize, packed: bool) -> (CsrMatrix, Vec<f64>) {
     let g = crate::grid::Grid::new(nx, ny, 0.2);
+    let mob = model_mobility(&g, packed);
+    let inlet = vec![g.dy; ny];
+    crate::impes::pressure::system_without_gravity(&g, &mob, &inlet, None)
+}
+
+/// The cell mobilities of [`model_system`] on the grid `g`.
+pub fn model_mobility(g: &crate::grid::Grid, packed: bool) -> Vec<f64> {
     let (xc, _) = g.cell_centres();
-    let mob: Vec<f64> = xc
-        .iter()
+    xc.iter()
         .map(|&x| {
             let w = 1.0 - 0.7 * x;
             if packed && (0.65..0.714).contains(&x) {
@@ -30,9 +36,7 @@ pub fn model_system(nx: usize, ny: usize, packed: bool) -> (CsrMatrix, Vec<f64>)
                 w * w * w / 12.0
             }
         })
-        .collect();
-    let inlet = vec![g.dy; ny];
-    crate::impes::pressure::system_without_gravity(&g, &mob, &inlet, None)
+        .collect()
 }
 
 /// Every solver configuration in the registry: each solver's default, and Krylov solvers (those

@@ -274,18 +274,7 @@ fn five_point_setup_equals_compressed_rows() {
     use proppant::impes::pressure::{PressureInputs, Transmissibility, assemble};
     for packed in [false, true] {
         let g = Grid::new(61, 21, 0.2);
-        let (xc, _) = g.cell_centres();
-        let mob: Vec<f64> = xc
-            .iter()
-            .map(|&x| {
-                let w = 1.0 - 0.7 * x;
-                if packed && (0.65..0.714).contains(&x) {
-                    w * 2.26e-7
-                } else {
-                    w * w * w / 12.0
-                }
-            })
-            .collect();
+        let mob = proppant::solvers_study::model_mobility(&g, packed);
         let inlet = vec![g.dy; g.ny];
         let inp = PressureInputs {
             grid: &g,

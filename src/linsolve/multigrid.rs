@@ -1661,15 +1661,21 @@ mod tests {
         }
     }
 
-    /// An asymmetric matrix is refused by setup, naming the pair; its symmetric original is not.
-    #[test]
-    fn asymmetric_matrix_is_an_error() {
+    /// The pressure matrix of a smooth mobility on 7 x 5 cells and the multigrid set up on it.
+    fn small_system() -> (CsrMatrix, Box<dyn Preconditioner>) {
         let g = crate::grid::Grid::new(7, 5, 0.2);
         let mob: Vec<f64> = (0..g.cells()).map(|k| 1.0 + 0.1 * k as f64).collect();
         let inlet = vec![g.dy; g.ny];
-        let (mut a, _) = crate::impes::pressure::system_without_gravity(&g, &mob, &inlet, None);
+        let (a, _) = crate::impes::pressure::system_without_gravity(&g, &mob, &inlet, None);
         let mut pc = Multigrid::default().build(&a).unwrap();
         pc.setup(&a).unwrap();
+        (a, pc)
+    }
+
+    /// An asymmetric matrix is refused by setup, naming the pair; its symmetric original is not.
+    #[test]
+    fn asymmetric_matrix_is_an_error() {
+        let (mut a, mut pc) = small_system();
         // Row 9 = (2, 1): south (2, 0) = 2, west 8, centre, east 10, north 16.
         for (entry, pair) in [(1, "A[8,9]"), (0, "A[2,9]")] {
             let v = a.vals[a.row_ptr[9] + entry];
@@ -1685,12 +1691,7 @@ mod tests {
     /// named in the setup's error, and a good matrix sets up again afterwards.
     #[test]
     fn bad_diagonal_is_an_error() {
-        let g = crate::grid::Grid::new(7, 5, 0.2);
-        let mob: Vec<f64> = (0..g.cells()).map(|k| 1.0 + 0.1 * k as f64).collect();
-        let inlet = vec![g.dy; g.ny];
-        let (mut a, _) = crate::impes::pressure::system_without_gravity(&g, &mob, &inlet, None);
-        let mut pc = Multigrid::default().build(&a).unwrap();
-        pc.setup(&a).unwrap();
+        let (mut a, mut pc) = small_system();
         for k in [9, 13] {
             for bad in [0.0, -1.0, f64::NAN] {
                 let v = a.vals[a.diag[k]];
