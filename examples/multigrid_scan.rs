@@ -33,7 +33,7 @@ fn read_system(a_path: &str, b_path: &str) -> Result<(CsrMatrix, Vec<f64>), Stri
         .split_whitespace()
         .map(|t| t.parse().map_err(|_| bad(a_path, &lines[0])))
         .collect::<Result<_, _>>()?;
-    let n = head[0];
+    let n = *head.first().ok_or(bad(a_path, &lines[0]))?;
     let mut rows: Vec<Vec<(usize, f64)>> = vec![Vec::new(); n];
     for l in &lines[1..] {
         let t: Vec<&str> = l.split_whitespace().collect();
@@ -45,6 +45,11 @@ fn read_system(a_path: &str, b_path: &str) -> Result<(CsrMatrix, Vec<f64>), Stri
             ),
             _ => return Err(bad(a_path, l)),
         };
+        if !(1..=n).contains(&i) || !(1..=n).contains(&j) {
+            return Err(format!(
+                "{a_path}: entry ({i}, {j}) outside the {n} x {n} matrix"
+            ));
+        }
         rows[i - 1].push((j - 1, v));
         if i != j {
             rows[j - 1].push((i - 1, v));
@@ -59,8 +64,9 @@ fn read_system(a_path: &str, b_path: &str) -> Result<(CsrMatrix, Vec<f64>), Stri
         .collect();
     let mut a = CsrMatrix::from_rows(&pattern);
     a.vals = rows.iter().flatten().map(|e| e.1).collect();
-    let b: Vec<f64> = data(&read(b_path)?)[1..]
+    let b: Vec<f64> = data(&read(b_path)?)
         .iter()
+        .skip(1)
         .map(|l| l.trim().parse().map_err(|_| bad(b_path, l)))
         .collect::<Result<_, _>>()?;
     if b.len() != n {
@@ -118,39 +124,36 @@ fn main() {
             })
             .collect(),
     };
-    {
-        for (name, a, b) in &systems {
-            let (a, b) = (a, &b[..]);
-            for (cfg, spec) in &specs {
-                let mut s = match spec.build(&a) {
-                    Ok(s) => s,
-                    Err(e) => {
-                        eprintln!("configuration {cfg:?}: {e}");
-                        std::process::exit(2);
-                    }
-                };
-                let mut x = vec![0.0; a.n];
-                let repeats = if a.n > 100_000 { 5 } else { 40 };
-                let (mut best, mut iterations) = (f64::INFINITY, 0);
-                for _ in 0..repeats {
-                    let t = Instant::now();
-                    x.fill(0.0);
-                    let st = s
-                        .setup(&a)
-                        .and_then(|_| s.solve(&a, &b, &mut x))
-                        .unwrap_or_else(|e| {
-                            eprintln!("configuration {cfg:?}: {e}");
-                            std::process::exit(1);
-                        });
-                    best = best.min(t.elapsed().as_secs_f64());
-                    iterations = st.iterations;
+    for (name, a, b) in &systems {
+        for (cfg, spec) in &specs {
+            let mut s = match spec.build(a) {
+                Ok(s) => s,
+                Err(e) => {
+                    eprintln!("configuration {cfg:?}: {e}");
+                    std::process::exit(2);
                 }
-                println!(
-                    "{name} [{cfg}]: {iterations} iterations, {:.2} ms, {:.0} ns per unknown",
-                    best * 1e3,
-                    best * 1e9 / a.n as f64
-                );
+            };
+            let mut x = vec![0.0; a.n];
+            let repeats = if a.n > 100_000 { 5 } else { 40 };
+            let (mut best, mut iterations) = (f64::INFINITY, 0);
+            for _ in 0..repeats {
+                let t = Instant::now();
+                x.fill(0.0);
+                let st = s
+                    .setup(a)
+                    .and_then(|_| s.solve(a, b, &mut x))
+                    .unwrap_or_else(|e| {
+                        eprintln!("configuration {cfg:?}: {e}");
+                        std::process::exit(1);
+                    });
+                best = best.min(t.elapsed().as_secs_f64());
+                iterations = st.iterations;
             }
+            println!(
+                "{name} [{cfg}]: {iterations} iterations, {:.2} ms, {:.0} ns per unknown",
+                best * 1e3,
+                best * 1e9 / a.n as f64
+            );
         }
     }
 }

@@ -271,22 +271,11 @@ fn lagged_multigrid_rebuilds_when_iterations_grow() {
 /// that multiply by the compressed rows themselves decline the five-point form.
 #[test]
 fn five_point_setup_equals_compressed_rows() {
-    use proppant::impes::pressure::{PressureInputs, Transmissibility, assemble};
     for packed in [false, true] {
         let g = Grid::new(61, 21, 0.2);
         let mob = proppant::solvers_study::model_mobility(&g, packed);
         let inlet = vec![g.dy; g.ny];
-        let inp = PressureInputs {
-            grid: &g,
-            mob: &mob,
-            rho: None,
-            bu: 0.0,
-            inlet: &inlet,
-            source: None,
-        };
-        let mut t = Transmissibility::new(&g);
-        let (mut b, mut p_out) = (vec![0.0; g.cells()], vec![0.0; g.ny]);
-        assemble(&inp, &mut t, &mut b, &mut p_out, &mut []);
+        let (t, b) = proppant::impes::pressure::faces_without_gravity(&g, &mob, &inlet, None);
         let empty = CsrMatrix::from_rows(&g.five_point_rows());
         let mut a = empty.clone();
         t.five_point(&g).fill(&mut a);

@@ -174,6 +174,20 @@ pub fn system_without_gravity(
     inlet: &[f64],
     source: Option<&[f64]>,
 ) -> (CsrMatrix, Vec<f64>) {
+    let (t, b) = faces_without_gravity(grid, mob, inlet, source);
+    let mut a = CsrMatrix::from_rows(&grid.five_point_rows());
+    t.five_point(grid).fill(&mut a);
+    (a, b)
+}
+
+/// The same system as face transmissibilities (its matrix: [`Transmissibility::five_point`])
+/// and the right-hand side.
+pub fn faces_without_gravity(
+    grid: &Grid,
+    mob: &[f64],
+    inlet: &[f64],
+    source: Option<&[f64]>,
+) -> (Transmissibility, Vec<f64>) {
     let inp = PressureInputs {
         grid,
         mob,
@@ -182,12 +196,10 @@ pub fn system_without_gravity(
         inlet,
         source,
     };
-    let mut a = CsrMatrix::from_rows(&grid.five_point_rows());
     let (mut b, mut p_out) = (vec![0.0; grid.cells()], vec![0.0; grid.ny]);
     let mut t = Transmissibility::new(grid);
     assemble(&inp, &mut t, &mut b, &mut p_out, &mut []);
-    t.five_point(grid).fill(&mut a);
-    (a, b)
+    (t, b)
 }
 
 /// Face fluxes from the deviation `pd` = p', `p_h` (ignored without gravity) and the

@@ -20,7 +20,8 @@ fn power_law(c: &[f64], cmax: f64, exponent: f64, out: &mut [f64]) {
         for (o, &c) in o.iter_mut().zip(c) {
             let x = (1.0 - c / cmax).max(0.0);
             let y = p * ln(x);
-            rare |= !(y.abs() <= 700.0) & (x > 0.0) & (c != 0.0);
+            // (Clear fluid gives x = 1, ln x = 0 exactly: never flagged.)
+            rare |= !(y.abs() <= 700.0) & (x > 0.0);
             let v = if x > 0.0 { exp(y) } else { f64::INFINITY };
             *o = if c == 0.0 { 1.0 } else { v };
         }
@@ -34,13 +35,15 @@ fn power_law(c: &[f64], cmax: f64, exponent: f64, out: &mut [f64]) {
     }
 }
 
+/// ln 2 split so that k LN2_HI is exact for |k| < 2^20 (fdlibm).
+const LN2_HI: f64 = 6.931_471_803_691_238_164_90e-1;
+const LN2_LO: f64 = 1.908_214_929_270_587_700_02e-10;
+
 /// ln x for finite x > 0 (normal), branch-free: fdlibm's e_log.c (x = 2^k m with m in
 /// [sqrt(1/2), sqrt(2)), ln m = 2 atanh(f / (2 + f)) with f = m - 1, a degree-14 odd polynomial;
 /// error below 1 ulp). Garbage, never UB, for other x (callers select those out).
 #[inline(always)]
 fn ln(x: f64) -> f64 {
-    const LN2_HI: f64 = 6.931_471_803_691_238_164_90e-1;
-    const LN2_LO: f64 = 1.908_214_929_270_587_700_02e-10;
     const LG: [f64; 7] = [
         6.666_666_666_666_735_130e-1,
         3.999_999_999_940_941_908e-1,
@@ -70,8 +73,6 @@ fn ln(x: f64) -> f64 {
 /// rational approximation of e^r; error below 1 ulp). Garbage, never UB, outside that range.
 #[inline(always)]
 fn exp(y: f64) -> f64 {
-    const LN2_HI: f64 = 6.931_471_803_691_238_164_90e-1;
-    const LN2_LO: f64 = 1.908_214_929_270_587_700_02e-10;
     const INV_LN2: f64 = 1.442_695_040_888_963_387_00;
     const P: [f64; 5] = [
         1.666_666_666_666_660_190_37e-1,
@@ -208,12 +209,10 @@ mod tests {
         c[9] = 0.325;
         let mut out = vec![f64::NAN; 11];
         power_law(&c, 0.65, 2.0, &mut out);
+        let bound = (2.0 * 2f64.ln() + 2.0) * f64::EPSILON;
         for (k, o) in out.iter().enumerate() {
             let want = if k == 9 { 4.0 } else { 1.0 };
-            assert!(
-                (o - want).abs() <= 4.0 * f64::EPSILON * want,
-                "cell {k}: {o}"
-            );
+            assert!((o - want).abs() <= bound * want, "cell {k}: {o}");
         }
     }
 }
