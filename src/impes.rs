@@ -19,8 +19,12 @@ use crate::grid::Grid;
 use crate::linsolve::{CsrMatrix, LinearSolver, SolveStats};
 use crate::scene::Scene;
 
+mod guess;
 pub mod pressure;
 pub(crate) mod transport;
+
+use guess::Guess;
+pub use guess::MAX_GUESS_ORDER;
 
 use pressure::PressureInputs;
 use transport::{Settling, StageInputs, Transport};
@@ -103,79 +107,8 @@ pub struct StepInfo {
     pub solve: Option<SolveStats>,
 }
 
-/// Initial guess of the pressure solve: the polynomial through the last solutions, evaluated at
-/// the new time (`numerics.guess_order` = its degree; 0 = the last solution). The pressure moves
-/// smoothly in time while fronts sweep through cells, so each degree starts an iterative solver
-/// closer (linear-neutral-standard at 301 x 101, CG + multigrid, iterations per solve: 6.72
-/// linear, 5.70 quadratic, 5.56 cubic); a direct solver ignores the guess.
-/// Highest `numerics.guess_order` (the Lagrange weights live in a fixed array).
-pub const MAX_GUESS_ORDER: usize = 5;
-
 /// Largest number of stages of the transport's SSPRK(s,2) (`numerics.stages`).
 pub const MAX_STAGES: usize = 16;
-
-struct Guess {
-    /// Earlier solutions, newest first (`order` buffers), and the times of the current one and
-    /// of them.
-    older: Vec<Vec<f64>>,
-    times: Vec<f64>,
-    /// Solves so far (the current pressure is a solution once this is >= 1).
-    solves: usize,
-}
-
-impl Guess {
-    fn new(order: usize, n: usize) -> Self {
-        Self {
-            older: vec![vec![0.0; n]; order],
-            times: vec![0.0; order + 1],
-            solves: 0,
-        }
-    }
-
-    /// Replaces the last solution `p` (at `times[0]`) by its extrapolation to `t`, and keeps it
-    /// among the older ones.
-    fn extrapolate(&mut self, t: f64, p: &mut [f64]) {
-        let order = self.older.len();
-        if self.solves == 0 || order == 0 {
-            self.solves += 1;
-            self.times[0] = t;
-            return;
-        }
-        // Degree m: as many older solutions as exist, at distinct earlier times.
-        let mut m = (self.solves - 1).min(order);
-        while m > 0 && !(self.times[..=m].windows(2).all(|w| w[0] > w[1]) && t > self.times[0]) {
-            m -= 1;
-        }
-        // Lagrange weights of the m + 1 points at t.
-        let ts = &self.times[..=m];
-        let mut w = [0.0; MAX_GUESS_ORDER + 1];
-        for (k, wk) in w.iter_mut().enumerate().take(m + 1) {
-            *wk = (0..=m)
-                .filter(|&i| i != k)
-                .map(|i| (t - ts[i]) / (ts[k] - ts[i]))
-                .product();
-        }
-        // The oldest buffer is read, then receives the current solution, and becomes the newest
-        // (its weight is 0 while it holds no solution yet). One pass per buffer: these vectorise.
-        let (last, rest) = self.older.split_last_mut().expect("order >= 1");
-        let wl = if m == order { w[order] } else { 0.0 };
-        for (pi, li) in p.iter_mut().zip(last.iter_mut()) {
-            let cur = *pi;
-            *pi = w[0] * cur + wl * *li;
-            *li = cur;
-        }
-        for (k, older) in rest.iter().enumerate().take(m.min(order - 1)) {
-            let wk = w[k + 1];
-            for (pi, o) in p.iter_mut().zip(older) {
-                *pi += wk * o;
-            }
-        }
-        self.older.rotate_right(1);
-        self.times.rotate_right(1);
-        self.times[0] = t;
-        self.solves += 1;
-    }
-}
 
 /// Adaptive pressure update (`numerics.pressure_tol` > 0), after Chen, Huan & Li, "An improved
 /// IMPES method for two-phase flow in porous media", Transp. Porous Media 54 (2004) 361-376, with
@@ -233,6 +166,10 @@ pub struct Simulation<'s> {
     trans: pressure::Transmissibility,
     /// Earlier solutions, newest first, for the initial guess (see [`Guess`]).
     guess: Guess,
+    /// `numerics.guess = "projection"` with an iterative solver (a direct one ignores guesses).
+    project_guess: bool,
+    /// Iterations of the last solve (the projection is skipped after cheap ones).
+    last_iterations: usize,
     /// Cell aperture (nondimensional).
     pub w: Vec<f64>,
     /// x- and y-face apertures.
@@ -490,6 +427,9 @@ impl<'s> Simulation<'s> {
             p: vec![0.0; n],
             p_dev: vec![0.0; n],
             guess: Guess::new(sc.numerics.guess_order, n),
+            project_guess: sc.numerics.guess == crate::scene::GuessKind::Projection
+                && sc.linear_solver.is_iterative(),
+            last_iterations: usize::MAX,
             p_h: vec![0.0; if gravity_on { n } else { 0 }],
             trans: pressure::Transmissibility::new(&grid),
             qx: vec![0.0; grid.xfaces()],
@@ -813,7 +753,19 @@ impl<'s> Simulation<'s> {
             solver: label(),
             msg,
         })?;
-        self.guess.extrapolate(self.time, &mut self.p_dev);
+        // The projection costs about one CG + multigrid iteration at 301 x 101 (it streams
+        // seven vectors and forms a 4 x 4 outer product per face), so it is skipped after a
+        // solve of three iterations or fewer, where the polynomial guess leaves it little to
+        // gain (linear-neutral-standard: 3.00 -> 3.06 iterations per solve and 22% more solve
+        // time with it; elliptic-sand-standard to 1500 s: 1.99 -> 1.37, no faster).
+        if self.project_guess && self.last_iterations > 3 {
+            let t0 = Instant::now();
+            self.guess
+                .project(self.time, &fp, &self.rhs, &mut self.p_dev);
+            self.times.solve += t0.elapsed().as_secs_f64();
+        } else {
+            self.guess.extrapolate(self.time, &mut self.p_dev);
+        }
         let stats = self
             .solver
             .solve(&self.matrix, &self.rhs, &mut self.p_dev)
@@ -831,6 +783,7 @@ impl<'s> Simulation<'s> {
         self.times.solver_setup += stats.setup_s;
         self.times.solve += stats.solve_s;
         self.solver_iterations += stats.iterations;
+        self.last_iterations = stats.iterations;
         self.pressure_solves += 1;
         self.max_residual = self.max_residual.max(stats.relative_residual);
         let t1 = Instant::now();
@@ -1218,7 +1171,7 @@ impl<'s> Simulation<'s> {
 
 #[cfg(test)]
 mod tests {
-    use super::{Guess, Simulation, all_hold};
+    use super::{Simulation, all_hold};
 
     /// The time loop's finiteness checks: one bad value anywhere (in the lanes or the tail)
     /// fails them.
@@ -1235,62 +1188,6 @@ mod tests {
                 assert!(!all_hold(&w, good), "{bad} at {k}");
             }
         }
-    }
-
-    /// A cubic in time is extrapolated exactly (to round-off) from four solves at uneven times,
-    /// and lower degrees are used while fewer solves lie behind.
-    #[test]
-    fn guess_extrapolates_polynomials_exactly() {
-        let f = |t: f64, i: usize| 1.0 + i as f64 - 0.5 * t + 0.25 * t * t - 0.125 * t * t * t;
-        let times = [0.0, 0.3, 0.5, 1.1, 1.2, 1.7];
-        let mut g = Guess::new(3, 2);
-        let mut p = vec![0.0; 2];
-        for (s, &t) in times.iter().enumerate() {
-            let before = p.clone();
-            g.extrapolate(t, &mut p);
-            if s == 0 {
-                // Nothing solved yet: the guess is left alone.
-                assert_eq!(p, before);
-            } else if s >= 4 {
-                for (i, v) in p.iter().enumerate() {
-                    let exact = f(t, i);
-                    assert!(
-                        (v - exact).abs() < 1e-13 * exact.abs().max(1.0),
-                        "{s}: {v} {exact}"
-                    );
-                }
-            } else if s == 2 {
-                // Degree 1 < 3: not exact for the cubic, but exact for the line through the
-                // last two.
-                let (t0, t1) = (times[0], times[1]);
-                let lin = |i| f(t1, i) + (f(t1, i) - f(t0, i)) * (t - t1) / (t1 - t0);
-                assert!((p[0] - lin(0)).abs() < 1e-14 && (p[1] - lin(1)).abs() < 1e-14);
-            }
-            // The "solve": the exact solution at t.
-            for (i, v) in p.iter_mut().enumerate() {
-                *v = f(t, i);
-            }
-        }
-    }
-
-    /// Degree 0 keeps the last solution; a repeated time lowers the degree instead of dividing
-    /// by zero.
-    #[test]
-    fn guess_degree_zero_and_repeated_times() {
-        let mut g = Guess::new(0, 1);
-        let mut p = vec![3.0];
-        g.extrapolate(0.0, &mut p);
-        g.extrapolate(1.0, &mut p);
-        assert_eq!(p, [3.0]);
-        let mut g = Guess::new(2, 1);
-        let mut p = vec![1.0];
-        g.extrapolate(0.0, &mut p);
-        p[0] = 2.0;
-        g.extrapolate(1.0, &mut p);
-        // A second solve at t = 1: the points (0, 1) and (1, 2) give the guess 2 at t = 1.
-        p[0] = 2.0;
-        g.extrapolate(1.0, &mut p);
-        assert!(p[0].is_finite() && (p[0] - 2.0).abs() < 1e-15, "{}", p[0]);
     }
 
     /// The step bound covers every cell that can hold particles at some stage of the step, and

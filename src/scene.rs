@@ -84,6 +84,21 @@ pub struct GridSpec {
     pub ny: usize,
 }
 
+/// Initial guess of the pressure solves (`numerics.guess`; `impes::guess` has the details).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum GuessKind {
+    /// The polynomial of degree `numerics.guess_order` through the last solutions, at the new
+    /// time.
+    #[default]
+    Polynomial,
+    /// The combination of the last solution and up to three older ones (`guess_order` of
+    /// them) with the least energy-norm error for the current matrix (a Galerkin projection
+    /// onto their span, which contains the polynomial), after a solve of more than three
+    /// iterations; the polynomial after cheaper ones.
+    Projection,
+}
+
 /// Slope limiter of the MUSCL reconstruction; all satisfy phi(r) <= min(phi_max, 2r) with
 /// phi_max <= 2, which the CFL bound of the transport relies on ([`Limiter::face_factor`]).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -202,10 +217,16 @@ pub struct Numerics {
     pub pressure_tol: f64,
     /// Initial guess of each pressure solve: the polynomial of this degree (0 to
     /// `impes::MAX_GUESS_ORDER` = 5) through the last solutions, evaluated at the new time (0 =
-    /// the last solution). Changes only the iterations of an iterative solver, which converges
-    /// to its tolerance from any guess.
+    /// the last solution); with `guess = "projection"` also the number of earlier solutions
+    /// the projection combines. Changes only the iterations of an iterative solver, which
+    /// converges to its tolerance from any guess.
     #[serde(default = "d_guess_order")]
     pub guess_order: usize,
+    /// How the initial guess is formed (see `impes::guess`): `polynomial` (default) or
+    /// `projection` (3-25% fewer iterations on the paper scenes, about one iteration's cost
+    /// per use; README, "Measured").
+    #[serde(default)]
+    pub guess: GuessKind,
     /// Stages s of the SSP Runge-Kutta method SSPRK(s,2) (2 to `impes::MAX_STAGES`; 2 = Heun,
     /// SSP-RK2). Second order for every s; its SSP coefficient s - 1 lets the step be s - 1
     /// times the Euler bound at s flux evaluations, so larger s means fewer pressure solves per
@@ -233,6 +254,7 @@ impl Default for Numerics {
             max_steps: d_max_steps(),
             pressure_tol: 0.0,
             guess_order: d_guess_order(),
+            guess: GuessKind::default(),
             stages: d_stages(),
         }
     }
