@@ -37,7 +37,7 @@ pub(crate) struct Guess {
     /// Solves so far (the current pressure is a solution once this is >= 1).
     solves: usize,
     /// Row buffers of the projection (sized at its first use).
-    rows: Vec<[f64; B]>,
+    rows: Vec<f64>,
 }
 
 impl Guess {
@@ -160,79 +160,125 @@ impl Guess {
     }
 }
 
-/// Size of the projection's basis: the last solution and three differences.
+/// Size of the projection's basis: the last solution and three differences (`add_faces` is
+/// written for four).
 const B: usize = 4;
 
 /// G = V^T A V and h = V^T b for the basis of the module docs (v_0 = u_0 = p,
 /// v_r = u_(r-1) - u_r with u_r = older[r - 1]; zero where fewer are stored), in one pass over
-/// rows. Each cell's four basis values are one vector of a row buffer (zero-padded after the
-/// last cell: the outlet face's jump is then the cell value); per cell the east and south faces
-/// add t (jump) (jump)^T, a 4 x 4 outer product, four vector multiply-adds each (the bottom
-/// wall's faces for the first row, the top wall's after the last, the inlet face per row).
+/// rows. Each row's basis values go to row buffers (in L1, zero-padded to whole lanes of four:
+/// the zero after the last cell makes the outlet face's jump the cell value, and padded cells
+/// add nothing), then [`add_faces`] adds the row's east faces and, separately, its south faces
+/// (the bottom wall's for the first row; the top wall's follow the last row as a row of zeros
+/// above it), and the inlet face is added per row.
 fn gram(
-    rows: &mut Vec<[f64; B]>,
+    rows: &mut Vec<f64>,
     older: &[Vec<f64>],
     fp: &FivePoint<'_>,
     b: &[f64],
     p: &[f64],
 ) -> ([[f64; B]; B], [f64; B]) {
     let (nx, ny, tx, ty) = (fp.nx, fp.ny, fp.tx, fp.ty);
+    let w = nx.div_ceil(4) * 4 + 4;
     rows.clear();
-    rows.resize(2 * (nx + 1), [0.0; B]);
-    let (cur, prev) = rows.split_at_mut(nx + 1);
+    rows.resize((2 * B + 2) * w, 0.0);
+    let (cur, rest) = rows.split_at_mut(B * w);
+    let (prev, rest) = rest.split_at_mut(B * w);
+    let (te, ts) = rest.split_at_mut(w);
     let (mut cur, mut prev) = (cur, prev);
     let mut g = [[0.0f64; B]; B];
     let mut h = [0.0f64; B];
-    // G += t d d^T.
-    let outer = |g: &mut [[f64; B]; B], t: f64, d: &[f64; B]| {
-        for a in 0..B {
-            let s = t * d[a];
-            for l in 0..B {
-                g[a][l] += s * d[l];
-            }
-        }
-    };
+    let n = w - 4;
     for j in 0..=ny {
         let o = j * nx;
         if j < ny {
-            let u = |r: usize| older.get(r).map(|v| &v[o..o + nx]);
-            let (u1, u2, u3) = (u(0), u(1), u(2));
-            for (i, v) in cur[..nx].iter_mut().enumerate() {
-                let x = p[o + i];
-                let (a1, a2, a3) = (
-                    u1.map_or(0.0, |u| u[i]),
-                    u2.map_or(0.0, |u| u[i]),
-                    u3.map_or(0.0, |u| u[i]),
-                );
-                *v = [
-                    x,
-                    x - a1,
-                    if u2.is_some() { a1 - a2 } else { 0.0 },
-                    if u3.is_some() { a2 - a3 } else { 0.0 },
-                ];
-            }
             let f = j * (nx + 1);
-            outer(&mut g, tx[f], &cur[0]);
-            let (te, ts, br) = (&tx[f + 1..f + nx + 1], &ty[o..o + nx], &b[o..o + nx]);
-            for i in 0..nx {
-                let (v, ve, vs) = (cur[i], cur[i + 1], prev[i]);
-                let dx: [f64; B] = std::array::from_fn(|l| ve[l] - v[l]);
-                let dy: [f64; B] = std::array::from_fn(|l| v[l] - vs[l]);
-                for l in 0..B {
-                    h[l] += br[i] * v[l];
+            // v_0 = p, v_1 = p - u_1, v_r = u_(r-1) - u_r; zero rows where none is stored.
+            let raw = |r: usize| {
+                if r == 0 {
+                    &p[o..o + nx]
+                } else {
+                    &older[r - 1][o..o + nx]
                 }
-                outer(&mut g, te[i], &dx);
-                outer(&mut g, ts[i], &dy);
+            };
+            cur[..nx].copy_from_slice(raw(0));
+            for r in 1..B {
+                let row = &mut cur[r * w..r * w + nx];
+                if r <= older.len() {
+                    for ((v, x), y) in row.iter_mut().zip(raw(r - 1)).zip(raw(r)) {
+                        *v = x - y;
+                    }
+                } else {
+                    row.fill(0.0);
+                }
             }
+            for (a, ha) in h.iter_mut().enumerate() {
+                *ha += crate::linsolve::dot(&cur[a * w..a * w + nx], &b[o..o + nx]);
+            }
+            for a in 0..B {
+                for bb in a..B {
+                    g[a][bb] += tx[f] * cur[a * w] * cur[bb * w];
+                }
+            }
+            te[..nx].copy_from_slice(&tx[f + 1..f + nx + 1]);
+            let hi: [&[f64]; B] = std::array::from_fn(|a| &cur[a * w + 1..a * w + 1 + n]);
+            let lo: [&[f64]; B] = std::array::from_fn(|a| &cur[a * w..a * w + n]);
+            add_faces(&mut g, &te[..n], hi, lo);
         } else {
-            // The top wall: a row of zeros above the last one.
-            for (t, v) in ty[o..o + nx].iter().zip(prev.iter()) {
-                outer(&mut g, *t, v);
-            }
+            cur.fill(0.0);
         }
+        ts[..nx].copy_from_slice(&ty[o..o + nx]);
+        let hi: [&[f64]; B] = std::array::from_fn(|a| &cur[a * w..a * w + n]);
+        let lo: [&[f64]; B] = std::array::from_fn(|a| &prev[a * w..a * w + n]);
+        add_faces(&mut g, &ts[..n], hi, lo);
         std::mem::swap(&mut cur, &mut prev);
     }
+    for a in 0..B {
+        for bb in 0..a {
+            g[a][bb] = g[bb][a];
+        }
+    }
     (g, h)
+}
+
+/// G += sum_i t_i d_i d_i^T with the jumps d_i = hi_i - lo_i of the four basis rows (the upper
+/// triangle; `t.len()` a multiple of 4), four faces per lane, the ten sums written out (with
+/// nested array closures they stayed on the stack: `perf annotate`, 4.7% of an
+/// elliptic-neutral-standard run against 3.4%).
+fn add_faces(g: &mut [[f64; B]; B], t: &[f64], hi: [&[f64]; B], lo: [&[f64]; B]) {
+    let n = t.len();
+    fn c(s: &[f64], n: usize) -> std::slice::ChunksExact<'_, f64> {
+        s[..n].chunks_exact(4)
+    }
+    let mut acc = [[0.0f64; 4]; 10];
+    let rows = c(t, n)
+        .zip(c(hi[0], n).zip(c(lo[0], n)))
+        .zip(c(hi[1], n).zip(c(lo[1], n)))
+        .zip(c(hi[2], n).zip(c(lo[2], n)))
+        .zip(c(hi[3], n).zip(c(lo[3], n)));
+    for ((((tc, (h0, l0)), (h1, l1)), (h2, l2)), (h3, l3)) in rows {
+        for l in 0..4 {
+            let (d0, d1, d2, d3) = (h0[l] - l0[l], h1[l] - l1[l], h2[l] - l2[l], h3[l] - l3[l]);
+            let (s0, s1, s2, s3) = (tc[l] * d0, tc[l] * d1, tc[l] * d2, tc[l] * d3);
+            acc[0][l] += s0 * d0;
+            acc[1][l] += s0 * d1;
+            acc[2][l] += s0 * d2;
+            acc[3][l] += s0 * d3;
+            acc[4][l] += s1 * d1;
+            acc[5][l] += s1 * d2;
+            acc[6][l] += s1 * d3;
+            acc[7][l] += s2 * d2;
+            acc[8][l] += s2 * d3;
+            acc[9][l] += s3 * d3;
+        }
+    }
+    let mut k = 0;
+    for a in 0..B {
+        for gb in &mut g[a][a..] {
+            *gb += acc[k].iter().sum::<f64>();
+            k += 1;
+        }
+    }
 }
 
 /// Solves G c = h (G symmetric positive semidefinite) by Cholesky of the unit-diagonal scaling
