@@ -218,8 +218,8 @@ pub struct Numerics {
     /// Initial guess of each pressure solve: the polynomial of this degree (0 to
     /// `impes::MAX_GUESS_ORDER` = 5) through the last solutions, evaluated at the new time (0 =
     /// the last solution); with `guess = "projection"` also the number of earlier solutions
-    /// the projection combines (at most three of them). Changes only the iterations of an iterative solver, which
-    /// converges to its tolerance from any guess.
+    /// the projection combines (at most three of them). Changes only the iterations of an
+    /// iterative solver, which converges to its tolerance from any guess.
     #[serde(default = "d_guess_order")]
     pub guess_order: usize,
     /// How the initial guess is formed (see `impes::guess`): `polynomial` (default) or
