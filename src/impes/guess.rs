@@ -285,8 +285,8 @@ fn add_faces(g: &mut [[f64; B]; B], t: &[f64], hi: [&[f64]; B], lo: [&[f64]; B])
 /// of G, dropping each direction whose pivot falls below 1e-12 (nearly dependent on the ones
 /// before it: two solutions equal to round-off); their coefficients stay 0. None if G has a
 /// non-positive or non-finite diagonal entry in the first direction or the result is not finite.
-fn solve_dropping<const M: usize>(g: &[[f64; M]; M], h: &[f64; M]) -> Option<[f64; M]> {
-    let s: [f64; M] = std::array::from_fn(|a| {
+fn solve_dropping(g: &[[f64; B]; B], h: &[f64; B]) -> Option<[f64; B]> {
+    let s: [f64; B] = std::array::from_fn(|a| {
         if g[a][a] > 0.0 && g[a][a].is_finite() {
             1.0 / g[a][a].sqrt()
         } else {
@@ -296,9 +296,9 @@ fn solve_dropping<const M: usize>(g: &[[f64; M]; M], h: &[f64; M]) -> Option<[f6
     if s[0] == 0.0 {
         return None;
     }
-    let mut l = [[0.0; M]; M];
-    let mut keep = [false; M];
-    for j in 0..M {
+    let mut l = [[0.0; B]; B];
+    let mut keep = [false; B];
+    for j in 0..B {
         if s[j] == 0.0 {
             continue;
         }
@@ -311,7 +311,7 @@ fn solve_dropping<const M: usize>(g: &[[f64; M]; M], h: &[f64; M]) -> Option<[f6
         }
         keep[j] = true;
         l[j][j] = d.sqrt();
-        for i in j + 1..M {
+        for i in j + 1..B {
             let mut v = g[i][j] * s[i] * s[j];
             for k in 0..j {
                 v -= l[i][k] * l[j][k];
@@ -320,23 +320,23 @@ fn solve_dropping<const M: usize>(g: &[[f64; M]; M], h: &[f64; M]) -> Option<[f6
         }
     }
     // Dropped directions have zero rows and columns in L: skipping them solves the kept block.
-    let mut y = [0.0; M];
-    for i in (0..M).filter(|&i| keep[i]) {
+    let mut y = [0.0; B];
+    for i in (0..B).filter(|&i| keep[i]) {
         let mut v = h[i] * s[i];
         for k in 0..i {
             v -= l[i][k] * y[k];
         }
         y[i] = v / l[i][i];
     }
-    let mut c = [0.0; M];
-    for i in (0..M).rev().filter(|&i| keep[i]) {
+    let mut c = [0.0; B];
+    for i in (0..B).rev().filter(|&i| keep[i]) {
         let mut v = y[i];
-        for k in i + 1..M {
+        for k in i + 1..B {
             v -= l[k][i] * c[k];
         }
         c[i] = v / l[i][i];
     }
-    let c: [f64; M] = std::array::from_fn(|a| c[a] * s[a]);
+    let c: [f64; B] = std::array::from_fn(|a| c[a] * s[a]);
     c.iter().all(|v| v.is_finite()).then_some(c)
 }
 
