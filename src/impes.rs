@@ -223,6 +223,11 @@ pub struct Simulation<'s> {
     m1: Vec<f64>,
     c1: Vec<f64>,
     m2: Vec<f64>,
+    /// Per row, the column from which m1, m2 and c1 are known to be 0 (`Transport::stage`):
+    /// rows' clear tails are zeroed when they grow back, not rewritten every stage.
+    m1_zero: Vec<usize>,
+    m2_zero: Vec<usize>,
+    c1_zero: Vec<usize>,
     face_w: Vec<f64>,
     face_c: Vec<f64>,
     face_v: Vec<f64>,
@@ -465,6 +470,9 @@ impl<'s> Simulation<'s> {
             m1: vec![0.0; n],
             c1: vec![0.0; n],
             m2: vec![0.0; n],
+            m1_zero: vec![0; grid.ny],
+            m2_zero: vec![0; grid.ny],
+            c1_zero: vec![0; grid.ny],
             face_w: if bridging_dep >= Dependence::Width {
                 wx.iter().chain(&wy).map(|w| w * w0).collect()
             } else {
@@ -1048,23 +1056,39 @@ impl<'s> Simulation<'s> {
         let h = dt / (stages - 1) as f64;
         let (mut inl, mut out) = (0.0, 0.0);
         for i in 0..stages {
-            let (inp_m, out_m) = if i == 0 {
+            let (inp_m, out_m, out_zero) = if i == 0 {
                 tr.fluxes(&inp, &self.c);
-                (&self.m, &mut self.m1)
+                (&self.m, &mut self.m1, &mut self.m1_zero)
             } else {
                 tr.fluxes(&inp, &self.c1);
-                (&self.m1, &mut self.m2)
+                (&self.m1, &mut self.m2, &mut self.m2_zero)
             };
             let (a, b) = tr
-                .stage(&self.grid, inp_m, &self.cap, h, out_m)
+                .stage(&self.grid, inp_m, &self.cap, h, out_m, out_zero)
                 .map_err(|msg| run_err(self.time, self.step, msg))?;
             (inl, out) = (inl + a, out + b);
             if i > 0 {
                 std::mem::swap(&mut self.m1, &mut self.m2);
+                std::mem::swap(&mut self.m1_zero, &mut self.m2_zero);
             }
             if i + 1 < stages {
-                for ((c, m), w) in self.c1.iter_mut().zip(&self.m1).zip(&self.w) {
-                    *c = m / w;
+                // C = m / w where m1 can be nonzero; the rest of each row is 0 (zeroed where
+                // c1 does not already know it).
+                let nx = self.grid.nx;
+                let rows = self
+                    .c1
+                    .chunks_exact_mut(nx)
+                    .zip(self.m1.chunks_exact(nx))
+                    .zip(self.w.chunks_exact(nx))
+                    .zip(self.m1_zero.iter().zip(self.c1_zero.iter_mut()));
+                for (((c, m), w), (&e, z)) in rows {
+                    for ((c, m), w) in c[..e].iter_mut().zip(&m[..e]).zip(&w[..e]) {
+                        *c = m / w;
+                    }
+                    if e < *z {
+                        c[e..*z].fill(0.0);
+                    }
+                    *z = e;
                 }
             }
         }

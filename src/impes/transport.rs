@@ -73,6 +73,11 @@ pub(crate) struct Transport {
     extent: Vec<(usize, usize)>,
     /// false: every row's range is the whole row (the reference the unit tests compare with).
     skip_clear: bool,
+    /// Per row j, the first interior x-face (>= 1) from which `fx` is known to be 0 up to the
+    /// outlet face (exclusive), and the first column from which the y-faces below row j are 0:
+    /// clear rows' tails are then zeroed once, not on every call (a memset was 3-5% of a sand run).
+    fx_zero: Vec<usize>,
+    fy_zero: Vec<usize>,
 }
 
 impl Transport {
@@ -95,6 +100,8 @@ impl Transport {
             limited: 0,
             extent: vec![(0, 0); g.ny],
             skip_clear: true,
+            fx_zero: vec![1; g.ny],
+            fy_zero: vec![0; g.ny + 1],
         }
     }
 
@@ -163,7 +170,13 @@ impl Transport {
                 (1, 1)
             };
             fx[1..fa].fill(0.0);
-            fx[fi..].fill(0.0);
+            // Faces fi.. up to the outlet: zero, and known so from the last call on from fx_zero.
+            let z = &mut self.fx_zero[j];
+            if fi < *z {
+                fx[fi..*z].fill(0.0);
+            }
+            *z = fi;
+            fx[nx] = 0.0;
             if a < b {
                 // Ghost at the inlet: the injected concentration; zero gradient at the outlet.
                 // The interior loop apart, so that it vectorises.
@@ -209,11 +222,19 @@ impl Transport {
             // y faces between rows j - 1 and j: nonzero only on columns where either row has
             // C != 0.
             y_slopes(j, sy_up);
-            let (lo, hi) = hull(j - 1, j);
+            let (lo, hi) = match hull(j - 1, j) {
+                (lo, hi) if lo < hi => (lo, hi),
+                _ => (0, 0),
+            };
             let (cd, f0) = (&c[r - nx..r], r);
             let (qy, fy) = (&s.qy[f0..f0 + nx], &mut self.fy[f0..f0 + nx]);
-            fy[..lo.min(nx)].fill(0.0);
-            fy[hi.max(lo).min(nx)..].fill(0.0);
+            fy[..lo].fill(0.0);
+            // Columns hi..: zero, and known so from the last call on from fy_zero.
+            let z = &mut self.fy_zero[j];
+            if hi < *z {
+                fy[hi..*z].fill(0.0);
+            }
+            *z = hi;
             for i in lo..hi {
                 let lo = cd[i] + 0.5 * sy_dn[i];
                 let hi = cr[i] - 0.5 * sy_up[i];
@@ -314,7 +335,8 @@ impl Transport {
     /// clipped to [0, cap] only at round-off level (any clipped mass shows in the mass balance).
     /// Returns the (inlet, outlet) particle fluxes of the stage. `m` must be the particle
     /// volume of the concentration last passed to [`Transport::fluxes`] (the rows' clear ranges
-    /// come from it).
+    /// come from it). `out_zero[j]`: the column from which row j of `m_out` is known to be 0 (nx
+    /// if unknown); updated here.
     pub fn stage(
         &mut self,
         g: &Grid,
@@ -322,6 +344,7 @@ impl Transport {
         cap: &[f64],
         dt: f64,
         m_out: &mut [f64],
+        out_zero: &mut [usize],
     ) -> Result<(f64, f64), String> {
         let n = g.cells();
         let a_dt = g.area() / dt;
@@ -329,9 +352,10 @@ impl Transport {
         self.stack.clear();
         self.touched.clear();
         // The update and the search for overfull cells, row by row. A cell all of
-        // whose faces carry no particles keeps m (there m = 0: C = 0 in it and around it, see
+        // whose faces carry no particles keeps m = 0 (C = 0 in it and around it, see
         // `fluxes_with`); that is every cell from the end of its row's and its neighbour rows'
-        // ranges with C != 0 (plus one) on. Cell 0 takes the inlet flux.
+        // ranges with C != 0 (plus one) on, zeroed only where `out_zero` does not already know
+        // it. Cell 0 takes the inlet flux.
         let (nx, ny) = (g.nx, g.ny);
         for j in 0..ny {
             let (fx, fb, ft) = (
@@ -341,7 +365,11 @@ impl Transport {
             );
             let end = (rows_hull(&self.extent, j.saturating_sub(1), j + 1, nx).1 + 1).min(nx);
             let r = j * nx;
-            m_out[r + end..r + nx].copy_from_slice(&m[r + end..r + nx]);
+            let z = &mut out_zero[j];
+            if end < *z {
+                m_out[r + end..r + *z].fill(0.0);
+            }
+            *z = end;
             let (mr, cr, out) = (&m[r..r + end], &cap[r..r + end], &mut m_out[r..r + end]);
             let (fl, fr, fb, ft) = (&fx[..end], &fx[1..end + 1], &fb[..end], &ft[..end]);
             // Branch-free, so that it vectorises (an or-reduction); overfull cells are rare (a
@@ -746,7 +774,9 @@ mod tests {
                             for i in 0..stages {
                                 let cy: Vec<f64> = y.iter().zip(&w).map(|(m, w)| m / w).collect();
                                 t.fluxes(&inp, &cy);
-                                let (inl, outl) = t.stage(&g, &y, &cap, h, &mut out).unwrap();
+                                let unknown = &mut vec![nx; ny];
+                                let (inl, outl) =
+                                    t.stage(&g, &y, &cap, h, &mut out, unknown).unwrap();
                                 let before: f64 = y.iter().sum();
                                 let after: f64 = out.iter().sum();
                                 let moved = h / g.area() * (inl - outl);
@@ -796,7 +826,7 @@ mod tests {
             let mut out = vec![0.0; 3];
             let middle = |t: &mut Transport, dt: f64, out: &mut Vec<f64>| {
                 t.fluxes(&inp, &c);
-                let (inl, outl) = t.stage(&g, &c, &cap, dt, out).unwrap();
+                let (inl, outl) = t.stage(&g, &c, &cap, dt, out, &mut [3]).unwrap();
                 let before: f64 = c.iter().sum();
                 let after: f64 = out.iter().sum();
                 (out[1], after - before - dt / g.area() * (inl - outl))
@@ -905,12 +935,18 @@ mod tests {
                             t.skip_clear = skip;
                             // A field with particles everywhere first: what its fluxes leave
                             // in the buffers must not survive where c is clear.
+                            // The same for the stage's output: a stale buffer (of unknown
+                            // content) first, then the dense field's stage, whose row tails
+                            // must be zeroed where c is clear.
+                            let mut out = vec![9.0; g.cells()];
+                            let mut zero = vec![nx; ny];
+                            t.fluxes(&inp, &dense);
+                            t.stage(&g, &dense, &cap, 0.01, &mut out, &mut zero)
+                                .unwrap();
                             t.fluxes(&inp, &dense);
                             t.fluxes(&inp, &c);
                             let (fx, fy) = (t.fx.clone(), t.fy.clone());
-                            // A stale m_out must not survive where the stage keeps m.
-                            let mut out = vec![9.0; g.cells()];
-                            let io = t.stage(&g, &m, &cap, 0.01, &mut out).unwrap();
+                            let io = t.stage(&g, &m, &cap, 0.01, &mut out, &mut zero).unwrap();
                             (fx, fy, out, io)
                         };
                         let (a, b) = (run(true), run(false));
