@@ -64,6 +64,8 @@ pub(crate) struct Transport {
     stack: Vec<(usize, usize)>,
     /// Cells whose inflow the packing limiter scaled (their neighbours are updated again too).
     touched: Vec<(usize, usize)>,
+    /// Starts of the blocks of a row that hold an overfull cell (`stage`).
+    blocks: Vec<usize>,
     queued: Vec<bool>,
     /// Scalings of each cell in this stage (0 outside `touched`).
     visits: Vec<u8>,
@@ -95,6 +97,7 @@ impl Transport {
             fhi: vec![0.0; g.yfaces()],
             stack: Vec::with_capacity(n),
             touched: Vec::new(),
+            blocks: Vec::new(),
             queued: vec![false; n],
             visits: vec![0; n],
             limited: 0,
@@ -372,20 +375,30 @@ impl Transport {
             *z = end;
             let (mr, cr, out) = (&m[r..r + end], &cap[r..r + end], &mut m_out[r..r + end]);
             let (fl, fr, fb, ft) = (&fx[..end], &fx[1..end + 1], &fb[..end], &ft[..end]);
-            // Branch-free, so that it vectorises (an or-reduction); overfull cells are rare (a
-            // pack's front), and a row that has one is scanned again for them in order.
-            let mut over = false;
-            for i in 0..end {
-                let net = fl[i] - fr[i] + fb[i] - ft[i];
-                // f64::clamp's semantics (NaN passes) without its assertion, whose panic branch
-                // kept the loop scalar.
-                let v = mr[i] + s * net;
-                let v = if v < 0.0 { 0.0 } else { v };
-                out[i] = if v > cr[i] { cr[i] } else { v };
-                over |= mr[i] + net / a_dt > cr[i];
+            // Branch-free, so that it vectorises (an or-reduction per block of BLOCK cells);
+            // overfull cells are rare (a pack's front), and a block that has one is scanned
+            // again for them in order (whole rows were: 2900 of 7500 cells per stage of
+            // elliptic-sand-standard at 150 x 50, for 70 overfull ones).
+            const BLOCK: usize = 32;
+            self.blocks.clear();
+            for b0 in (0..end).step_by(BLOCK) {
+                let b1 = (b0 + BLOCK).min(end);
+                let mut over = false;
+                for i in b0..b1 {
+                    let net = fl[i] - fr[i] + fb[i] - ft[i];
+                    // f64::clamp's semantics (NaN passes) without its assertion, whose panic
+                    // branch kept the loop scalar.
+                    let v = mr[i] + s * net;
+                    let v = if v < 0.0 { 0.0 } else { v };
+                    out[i] = if v > cr[i] { cr[i] } else { v };
+                    over |= mr[i] + net / a_dt > cr[i];
+                }
+                if over {
+                    self.blocks.push(b0);
+                }
             }
-            if over {
-                for i in 0..end {
+            for &b0 in &self.blocks {
+                for i in b0..(b0 + BLOCK).min(end) {
                     let net = fl[i] - fr[i] + fb[i] - ft[i];
                     if mr[i] + net / a_dt > cr[i] {
                         self.stack.push((r + i, j));
