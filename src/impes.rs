@@ -588,7 +588,7 @@ impl<'s> Simulation<'s> {
     /// rows averaged when ny is even).
     pub fn pressure_drop(&self) -> f64 {
         let ny = self.grid.ny;
-        let rows: Vec<usize> = if ny % 2 == 0 {
+        let rows: Vec<usize> = if ny.is_multiple_of(2) {
             vec![ny / 2 - 1, ny / 2]
         } else {
             vec![ny / 2]

@@ -10,6 +10,11 @@
 //! Plugin crates under `plugins/` add closures by implementing the traits in [`closures`] and
 //! registering them with [`register_closure!`]; the application crate `plugins/app` links them all.
 
+// `!(x > 0.0)` means "not positive, or NaN" throughout (a NaN must fail the check), which the
+// lint's partial_cmp form would obscure; and the numerical loops index several slices in
+// lockstep, which reads better than zipped iterators where an index also names a face or row.
+#![allow(clippy::neg_cmp_op_on_partial_ord, clippy::needless_range_loop)]
+
 pub mod bench;
 pub mod bridging_map;
 pub mod cli;

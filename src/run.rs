@@ -79,7 +79,7 @@ impl Observer for Recorder {
             });
         }
         if let Some(bar) = &self.bar
-            && (s.step % 16 == 0 || s.time >= self.t_end)
+            && (s.step.is_multiple_of(16) || s.time >= self.t_end)
         {
             bar.set_position((1000.0 * s.time / self.t_end).round() as u64);
             bar.set_message(format!(
@@ -90,7 +90,7 @@ impl Observer for Recorder {
             ));
         }
         if self.vtk_every > 0
-            && s.step % self.vtk_every == 0
+            && s.step.is_multiple_of(self.vtk_every)
             && let Some(dir) = &self.out
         {
             let name = format!("fields_{:07}.vti", s.step);

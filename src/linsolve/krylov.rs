@@ -1,8 +1,8 @@
 //! Krylov solvers with a separate preconditioner (as PETSc's KSP x PC): CG for the SPD pressure
 //! matrix, BiCGStab (the paper's choice) and restarted GMRES. All warm-start from the given x and
-//! stop on ||b - A x|| <= rtol ||b||, or at attainable accuracy ||b - A x|| <= 8 eps (||A|| ||x||
-//! + ||b||) (where a 1e6 mobility contrast makes rtol ||b|| unreachable even for a direct solve);
-//! not converging within `max_iterations` is an error.
+//! stop on ||b - A x|| <= rtol ||b||, or at attainable accuracy
+//! ||b - A x|| <= 8 eps (||A|| ||x|| + ||b||) (where a 1e6 mobility contrast makes rtol ||b||
+//! unreachable even for a direct solve); not converging within `max_iterations` is an error.
 
 use serde::{Deserialize, Serialize};
 

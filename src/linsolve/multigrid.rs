@@ -727,7 +727,11 @@ impl<T: Real> Split<T> {
     fn set_row(&mut self, j: usize, inp: &[T]) {
         let (o, h, nx) = (self.at(j), self.h(), self.nx);
         let [v0, v1] = &mut self.v;
-        let (ev, od) = if j % 2 == 0 { (v0, v1) } else { (v1, v0) };
+        let (ev, od) = if j.is_multiple_of(2) {
+            (v0, v1)
+        } else {
+            (v1, v0)
+        };
         let (ev, od) = (&mut ev[o..o + h], &mut od[o..o + h]);
         let pairs = nx / 2;
         let done = T::deinterleave(&inp[..2 * pairs], &mut ev[..pairs], &mut od[..pairs]);
@@ -1126,7 +1130,7 @@ fn infer_nx(a: &CsrMatrix) -> Option<usize> {
         [0] => 1,
         _ => return None,
     };
-    (nx > 0 && a.n % nx == 0).then_some(nx)
+    (nx > 0 && a.n.is_multiple_of(nx)).then_some(nx)
 }
 
 impl<T: Real> MgPc<T> {

@@ -35,14 +35,18 @@ fn power_law(c: &[f64], cmax: f64, exponent: f64, out: &mut [f64]) {
     }
 }
 
+// The constants below are fdlibm's, with its published digits (more than an f64 holds).
 /// ln 2 split so that k LN2_HI is exact for |k| < 2^20 (fdlibm).
+#[allow(clippy::excessive_precision)]
 const LN2_HI: f64 = 6.931_471_803_691_238_164_90e-1;
+#[allow(clippy::excessive_precision)]
 const LN2_LO: f64 = 1.908_214_929_270_587_700_02e-10;
 
 /// ln x for finite x > 0 (normal), branch-free: fdlibm's e_log.c (x = 2^k m with m in
 /// [sqrt(1/2), sqrt(2)), ln m = 2 atanh(f / (2 + f)) with f = m - 1, a degree-14 odd polynomial;
 /// error below 1 ulp). Garbage, never UB, for other x (callers select those out).
 #[inline(always)]
+#[allow(clippy::excessive_precision)]
 fn ln(x: f64) -> f64 {
     const LG: [f64; 7] = [
         6.666_666_666_666_735_130e-1,
@@ -72,8 +76,10 @@ fn ln(x: f64) -> f64 {
 /// e^y for |y| <= 700, branch-free: fdlibm's e_exp.c (y = k ln 2 + r, |r| <= ln 2 / 2, a
 /// rational approximation of e^r; error below 1 ulp). Garbage, never UB, outside that range.
 #[inline(always)]
+#[allow(clippy::excessive_precision)]
 fn exp(y: f64) -> f64 {
-    const INV_LN2: f64 = 1.442_695_040_888_963_387_00;
+    // fdlibm's invln2, 1.44269504088896338700: the same f64.
+    const INV_LN2: f64 = std::f64::consts::LOG2_E;
     const P: [f64; 5] = [
         1.666_666_666_666_660_190_37e-1,
         -2.777_777_777_701_559_338_42e-3,

@@ -24,9 +24,13 @@ pub struct Table {
     ws: Vec<f64>,
 }
 
+/// The grid's x and y nodes and the widths on it (row-major by y), as [`Table::parse`] returns
+/// them.
+pub type Nodes = (Vec<f64>, Vec<f64>, Vec<f64>);
+
 impl Table {
     /// Parses the CSV text (see the type's docs).
-    pub fn parse(text: &str) -> Result<(Vec<f64>, Vec<f64>, Vec<f64>), String> {
+    pub fn parse(text: &str) -> Result<Nodes, String> {
         let mut rows = Vec::new();
         let mut lines = text
             .lines()
