@@ -74,18 +74,38 @@ impl Guess {
                 .product();
         }
         // The oldest buffer is read, then receives the current solution, and becomes the newest
-        // (its weight is 0 while it holds no solution yet). One pass per buffer: these vectorise.
+        // (its weight is 0 while it holds no solution yet). With one or two buffers between them
+        // (degree 2, the paper scenes', or 3, the default) all in one pass; otherwise one pass
+        // per buffer. The sums run in the same order either way, and these loops vectorise.
         let (last, rest) = self.older.split_last_mut().expect("order >= 1");
         let wl = if m == order { w[order] } else { 0.0 };
-        for (pi, li) in p.iter_mut().zip(last.iter_mut()) {
-            let cur = *pi;
-            *pi = w[0] * cur + wl * *li;
-            *li = cur;
-        }
-        for (k, older) in rest.iter().enumerate().take(m.min(order - 1)) {
-            let wk = w[k + 1];
-            for (pi, o) in p.iter_mut().zip(older) {
-                *pi += wk * o;
+        let used = m.min(order - 1);
+        if used == 1 {
+            let (w0, w1) = (w[0], w[1]);
+            for ((pi, li), o) in p.iter_mut().zip(last.iter_mut()).zip(&rest[0]) {
+                let cur = *pi;
+                *pi = (w0 * cur + wl * *li) + w1 * o;
+                *li = cur;
+            }
+        } else if used == 2 {
+            let (w0, w1, w2) = (w[0], w[1], w[2]);
+            let (o1, o2) = (&rest[0], &rest[1]);
+            for (((pi, li), a), b) in p.iter_mut().zip(last.iter_mut()).zip(o1).zip(o2) {
+                let cur = *pi;
+                *pi = ((w0 * cur + wl * *li) + w1 * a) + w2 * b;
+                *li = cur;
+            }
+        } else {
+            for (pi, li) in p.iter_mut().zip(last.iter_mut()) {
+                let cur = *pi;
+                *pi = w[0] * cur + wl * *li;
+                *li = cur;
+            }
+            for (k, older) in rest.iter().enumerate().take(used) {
+                let wk = w[k + 1];
+                for (pi, o) in p.iter_mut().zip(older) {
+                    *pi += wk * o;
+                }
             }
         }
         self.older.rotate_right(1);
