@@ -16,7 +16,7 @@ use crate::closures::settling::SettlingContext;
 use crate::closures::width::WidthContext;
 use crate::error::{Error, Result};
 use crate::grid::Grid;
-use crate::linsolve::{CsrMatrix, LinearSolver, SolveStats};
+use crate::linsolve::{CsrMatrix, LinearSolver, SolveStats, all_hold};
 use crate::scene::Scene;
 
 mod guess;
@@ -246,21 +246,6 @@ pub struct Simulation<'s> {
     /// w(t + h) and w(t - h) per cell for dw/dt (allocated only for a time-dependent width).
     w_ahead: Vec<f64>,
     w_behind: Vec<f64>,
-}
-
-/// Whether `pred` holds for every value. The lanes do not short-circuit, so the scan
-/// vectorises (an early exit is a branch per value); the time loop's checks all pass but once.
-fn all_hold(v: &[f64], pred: impl Fn(f64) -> bool) -> bool {
-    // The lanes' flags as 0.0 / 1.0 selects: bool lanes were packed into bytes one by one.
-    let mut ok = [1.0f64; 4];
-    let chunks = v.chunks_exact(4);
-    let tail = chunks.remainder().iter().all(|x| pred(*x));
-    for c in chunks {
-        for l in 0..4 {
-            ok[l] = if pred(c[l]) { ok[l] } else { 0.0 };
-        }
-    }
-    tail && ok.iter().all(|o| *o == 1.0)
 }
 
 /// The sum in four lanes (vectorised; the order differs from a running sum by round-off).

@@ -291,6 +291,21 @@ pub trait PreconditionerSpec: Send + Sync + std::fmt::Debug {
     fn build(&self, a: &CsrMatrix) -> Result<Box<dyn Preconditioner>, String>;
 }
 
+/// Whether `pred` holds for every value. The lanes do not short-circuit, so the scan
+/// vectorises (an early exit is a branch per value); the time loop's checks all pass but once.
+pub(crate) fn all_hold(v: &[f64], pred: impl Fn(f64) -> bool) -> bool {
+    // The lanes' flags as 0.0 / 1.0 selects: bool lanes were packed into bytes one by one.
+    let mut ok = [1.0f64; 4];
+    let chunks = v.chunks_exact(4);
+    let tail = chunks.remainder().iter().all(|x| pred(*x));
+    for c in chunks {
+        for l in 0..4 {
+            ok[l] = if pred(c[l]) { ok[l] } else { 0.0 };
+        }
+    }
+    tail && ok.iter().all(|o| *o == 1.0)
+}
+
 /// Times `f`.
 pub(crate) fn timed<T>(f: impl FnOnce() -> T) -> (T, f64) {
     let t = Instant::now();
