@@ -10,7 +10,7 @@ use std::time::Instant;
 
 use serde::Serialize;
 
-use crate::closures::bridging::{Dependence, FaceState};
+use crate::closures::bridging::{Dependence, FaceState, Reads};
 use crate::closures::packing::PackingContext;
 use crate::closures::settling::SettlingContext;
 use crate::closures::width::WidthContext;
@@ -235,6 +235,8 @@ pub struct Simulation<'s> {
     face_b: Vec<f64>,
     gravity_on: bool,
     bridging_dep: Dependence,
+    /// The face fields a flow-dependent criterion reads (the others are not gathered).
+    bridging_reads: Reads,
     dt_last: f64,
     exposure: Vec<f64>,
     leak: Vec<f64>,
@@ -469,6 +471,7 @@ impl<'s> Simulation<'s> {
             face_b: vec![1.0; nf],
             gravity_on,
             bridging_dep,
+            bridging_reads: sc.bridging.reads(),
             dt_last: 1e-4 * sc.end_time() / (l / u),
             exposure: if sc.leakoff.is_none() {
                 Vec::new()
@@ -594,8 +597,8 @@ impl<'s> Simulation<'s> {
 
     /// Evaluates the bridging criterion on every face. For a flow-dependent one it first
     /// gathers each face's upwind concentration (the inlet's at the inlet, the last cell's at the
-    /// outlet, the wall cell's at a wall) and normal speed [m/s], row by row so the loops
-    /// vectorise.
+    /// outlet, the wall cell's at a wall) and normal speed [m/s], those of the two it reads
+    /// (`BridgingCriterion::reads`), row by row so the loops vectorise.
     fn update_bridging(&mut self) {
         let nxf = self.grid.xfaces();
         if self.bridging_dep == Dependence::Flow {
@@ -613,15 +616,23 @@ impl<'s> Simulation<'s> {
                         .zip(self.wx.chunks_exact(nx + 1)),
                 )
                 .zip(c.chunks_exact(nx));
+            let Reads {
+                concentration: gather_c,
+                speed: gather_v,
+            } = self.bridging_reads;
             for (((fc, fv), (q, w)), row) in rows {
-                fc[0] = c_in;
-                fc[nx] = row[nx - 1];
-                for (((f, q), l), r) in fc[1..nx].iter_mut().zip(&q[1..nx]).zip(row).zip(&row[1..])
-                {
-                    *f = if *q >= 0.0 { *l } else { *r };
+                if gather_c {
+                    fc[0] = c_in;
+                    fc[nx] = row[nx - 1];
+                    let faces = fc[1..nx].iter_mut().zip(&q[1..nx]).zip(row).zip(&row[1..]);
+                    for (((f, q), l), r) in faces {
+                        *f = if *q >= 0.0 { *l } else { *r };
+                    }
                 }
-                for ((v, q), w) in fv.iter_mut().zip(q).zip(w) {
-                    *v = u * q.abs() / (w * g.dy);
+                if gather_v {
+                    for ((v, q), w) in fv.iter_mut().zip(q).zip(w) {
+                        *v = u * q.abs() / (w * g.dy);
+                    }
                 }
             }
             for j in 0..=ny {
@@ -631,15 +642,19 @@ impl<'s> Simulation<'s> {
                 );
                 let (q, w) = (&self.qy[j * nx..][..nx], &self.wy[j * nx..][..nx]);
                 let (fc, fv) = (&mut fcy[j * nx..][..nx], &mut fvy[j * nx..][..nx]);
-                if j == 0 || j == ny {
-                    fc.copy_from_slice(above);
-                } else {
-                    for (((f, q), b), a) in fc.iter_mut().zip(q).zip(below).zip(above) {
-                        *f = if *q < 0.0 { *a } else { *b };
+                if gather_c {
+                    if j == 0 || j == ny {
+                        fc.copy_from_slice(above);
+                    } else {
+                        for (((f, q), b), a) in fc.iter_mut().zip(q).zip(below).zip(above) {
+                            *f = if *q < 0.0 { *a } else { *b };
+                        }
                     }
                 }
-                for ((v, q), w) in fv.iter_mut().zip(q).zip(w) {
-                    *v = u * q.abs() / (w * g.dx);
+                if gather_v {
+                    for ((v, q), w) in fv.iter_mut().zip(q).zip(w) {
+                        *v = u * q.abs() / (w * g.dx);
+                    }
                 }
             }
         }

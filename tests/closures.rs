@@ -247,3 +247,70 @@ fn limiter_slopes_equal_phi_form() {
         }
     }
 }
+
+/// A criterion's `reads` is honest: replacing a face field it declares unread by other values
+/// (here the zeros the integrator leaves there, against values that move every face across its
+/// threshold) changes no face's mobility, on apertures and speeds spanning every criterion's
+/// window; and the declared fields are the ones each criterion needs.
+#[test]
+fn criteria_read_only_what_they_declare() {
+    let mut dynamic = Dynamic::default();
+    dynamic.prepare().unwrap();
+    dynamic.needs_diameter(D).unwrap();
+    let criteria: [(&str, &dyn BridgingCriterion, Reads); 3] = [
+        (
+            "velocity_window",
+            &VelocityWindow::default(),
+            Reads {
+                concentration: false,
+                speed: true,
+            },
+        ),
+        (
+            "concentration",
+            &Concentration::default(),
+            Reads {
+                concentration: true,
+                speed: false,
+            },
+        ),
+        (
+            "dynamic",
+            &dynamic,
+            Reads {
+                concentration: true,
+                speed: true,
+            },
+        ),
+    ];
+    // Apertures 0.5-4.5 d, concentrations 0-0.6, speeds 1e-4-1 m/s, in all combinations.
+    let (mut w, mut c, mut v) = (Vec::new(), Vec::new(), Vec::new());
+    for i in 0..41 {
+        for k in 0..7 {
+            for l in 0..9 {
+                w.push((0.5 + 0.1 * i as f64) * D);
+                c.push(0.1 * k as f64);
+                v.push(10f64.powf(-4.0 + 0.5 * l as f64));
+            }
+        }
+    }
+    let zeros = vec![0.0; w.len()];
+    for (name, b, want) in criteria {
+        assert_eq!(b.reads(), want, "{name}");
+        let full = mob(b, &w, &c, &v);
+        let seen = mob(
+            b,
+            &w,
+            if want.concentration { &c } else { &zeros },
+            if want.speed { &v } else { &zeros },
+        );
+        assert_eq!(full, seen, "{name}");
+        // The declared fields matter: each one changes some face.
+        if want.concentration {
+            assert_ne!(full, mob(b, &w, &zeros, &v), "{name}: concentration unused");
+        }
+        if want.speed {
+            assert_ne!(full, mob(b, &w, &c, &zeros), "{name}: speed unused");
+        }
+    }
+}

@@ -19,9 +19,10 @@ pub use velocity_window::VelocityWindow;
 pub struct FaceState<'a> {
     /// Local aperture w* at each face [m].
     pub width: &'a [f64],
-    /// Particle volume fraction upstream of each face [-].
+    /// Particle volume fraction upstream of each face [-] (zeros for a criterion whose
+    /// [`BridgingCriterion::reads`] leaves it out).
     pub concentration: &'a [f64],
-    /// Fluid speed normal to each face, |v| [m/s].
+    /// Fluid speed normal to each face, |v| [m/s] (zeros likewise).
     pub speed: &'a [f64],
     /// Particle diameter d [m].
     pub diameter: f64,
@@ -38,6 +39,17 @@ pub enum Dependence {
     Flow,
 }
 
+/// The face fields a [`Dependence::Flow`] criterion reads: the integrator gathers only these every
+/// step (the velocity window reads no concentration: gathering it was half of its per-step face
+/// pass, 3% of an elliptic-sand-dynamic run).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Reads {
+    /// The upstream concentration [`FaceState::concentration`].
+    pub concentration: bool,
+    /// The normal speed [`FaceState::speed`].
+    pub speed: bool,
+}
+
 /// Bridging criterion: which faces arrest particles.
 #[typetag::serde(tag = "type")]
 pub trait BridgingCriterion: Send + Sync + std::fmt::Debug {
@@ -46,6 +58,14 @@ pub trait BridgingCriterion: Send + Sync + std::fmt::Debug {
     /// What the criterion reads.
     fn dependence(&self) -> Dependence {
         Dependence::Flow
+    }
+    /// Which face fields a [`Dependence::Flow`] criterion reads (default: both). Declaring one
+    /// unread lets the integrator skip gathering it; the criterion then sees zeros there.
+    fn reads(&self) -> Reads {
+        Reads {
+            concentration: true,
+            speed: true,
+        }
     }
     /// Checks parameters and precomputes what depends only on them (called once per run).
     fn prepare(&mut self) -> Result<(), ParamError> {

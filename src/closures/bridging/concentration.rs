@@ -31,6 +31,12 @@ impl Default for Concentration {
 
 #[typetag::serde(name = "concentration")]
 impl BridgingCriterion for Concentration {
+    fn reads(&self) -> super::Reads {
+        super::Reads {
+            concentration: true,
+            speed: false,
+        }
+    }
     fn mobility(&self, f: &FaceState<'_>, out: &mut [f64]) {
         let b = self.factor;
         let k = (b - 1.0) / self.reference_concentration;

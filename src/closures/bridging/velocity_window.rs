@@ -39,6 +39,12 @@ impl Default for VelocityWindow {
 
 #[typetag::serde(name = "velocity_window")]
 impl BridgingCriterion for VelocityWindow {
+    fn reads(&self) -> super::Reads {
+        super::Reads {
+            concentration: false,
+            speed: true,
+        }
+    }
     fn mobility(&self, f: &FaceState<'_>, out: &mut [f64]) {
         let inv_d = 1.0 / f.diameter;
         for ((o, &w), &v) in out.iter_mut().zip(f.width).zip(f.speed) {
