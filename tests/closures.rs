@@ -248,10 +248,9 @@ fn limiter_slopes_equal_phi_form() {
     }
 }
 
-/// A criterion's `reads` is honest: replacing a face field it declares unread by other values
-/// (here the zeros the integrator leaves there, against values that move every face across its
-/// threshold) changes no face's mobility, on apertures and speeds spanning every criterion's
-/// window; and the declared fields are the ones each criterion needs.
+/// A criterion's `reads` is honest: replacing a face field it declares unread by zeros (what
+/// the integrator leaves there) changes no face's mobility, on apertures, concentrations and
+/// speeds spanning every criterion's window; and each declared field changes some face.
 #[test]
 fn criteria_read_only_what_they_declare() {
     let mut dynamic = Dynamic::default();
