@@ -235,8 +235,6 @@ pub struct Simulation<'s> {
     face_b: Vec<f64>,
     gravity_on: bool,
     bridging_dep: Dependence,
-    /// The face fields a flow-dependent criterion reads (the others are not gathered).
-    bridging_reads: Reads,
     dt_last: f64,
     exposure: Vec<f64>,
     leak: Vec<f64>,
@@ -404,7 +402,7 @@ impl<'s> Simulation<'s> {
         let gravity_on = zeta != 1.0 && g > 0.0;
         let bridging_dep = sc.bridging.dependence();
         let nf = grid.xfaces() + grid.yfaces();
-        let flow_faces = if bridging_dep == Dependence::Flow {
+        let flow_faces = if matches!(bridging_dep, Dependence::Flow(_)) {
             nf
         } else {
             0
@@ -471,7 +469,6 @@ impl<'s> Simulation<'s> {
             face_b: vec![1.0; nf],
             gravity_on,
             bridging_dep,
-            bridging_reads: sc.bridging.reads(),
             dt_last: 1e-4 * sc.end_time() / (l / u),
             exposure: if sc.leakoff.is_none() {
                 Vec::new()
@@ -598,10 +595,10 @@ impl<'s> Simulation<'s> {
     /// Evaluates the bridging criterion on every face. For a flow-dependent one it first
     /// gathers each face's upwind concentration (the inlet's at the inlet, the last cell's at the
     /// outlet, the wall cell's at a wall) and normal speed [m/s], those of the two it reads
-    /// (`BridgingCriterion::reads`), row by row so the loops vectorise.
+    /// ([`Dependence::Flow`]), row by row so the loops vectorise.
     fn update_bridging(&mut self) {
         let nxf = self.grid.xfaces();
-        if self.bridging_dep == Dependence::Flow {
+        if let Dependence::Flow(reads) = self.bridging_dep {
             let (g, u) = (&self.grid, self.scales.velocity);
             let (nx, ny) = (g.nx, g.ny);
             let (c, c_in) = (&self.c, self.scene.injection.concentration);
@@ -619,7 +616,7 @@ impl<'s> Simulation<'s> {
             let Reads {
                 concentration: gather_c,
                 speed: gather_v,
-            } = self.bridging_reads;
+            } = reads;
             for (((fc, fv), (q, w)), row) in rows {
                 if gather_c {
                     fc[0] = c_in;
@@ -994,7 +991,7 @@ impl<'s> Simulation<'s> {
         };
         let dp = self.pressure_drop();
         let t0 = Instant::now();
-        if self.bridging_dep == Dependence::Flow {
+        if matches!(self.bridging_dep, Dependence::Flow(_)) {
             self.update_bridging();
         }
         let c_in = if self.time * self.scales.time < self.scene.injection.duration {
@@ -1151,7 +1148,7 @@ impl<'s> Simulation<'s> {
         // The reported pressure is that of the final state.
         self.update_width();
         self.solve_pressure()?;
-        if self.bridging_dep == Dependence::Flow {
+        if matches!(self.bridging_dep, Dependence::Flow(_)) {
             self.update_bridging();
         }
         Ok(())
@@ -1195,24 +1192,7 @@ impl<'s> Simulation<'s> {
 
 #[cfg(test)]
 mod tests {
-    use super::{Simulation, all_hold};
-
-    /// The time loop's finiteness checks: one bad value anywhere (in the lanes or the tail)
-    /// fails them.
-    #[test]
-    fn all_hold_finds_one_bad_value() {
-        let good = |m: f64| m.is_finite() & (m > 0.0);
-        let v = vec![1.0; 23];
-        assert!(all_hold(&v, good));
-        assert!(all_hold(&[], good));
-        for bad in [f64::NAN, f64::INFINITY, 0.0, -1.0] {
-            for k in [0, 5, 19, 22] {
-                let mut w = v.clone();
-                w[k] = bad;
-                assert!(!all_hold(&w, good), "{bad} at {k}");
-            }
-        }
-    }
+    use super::Simulation;
 
     /// The step bound covers every cell that can hold particles at some stage of the step, and
     /// its segmented, four-lane minimum over those rows' ranges equals the per-cell formula

@@ -354,3 +354,25 @@ pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
     }
     s
 }
+
+#[cfg(test)]
+mod tests {
+    use super::all_hold;
+
+    /// The finiteness checks (the time loop's and the Krylov solvers'): one bad value anywhere
+    /// (in the lanes or the tail) fails them.
+    #[test]
+    fn all_hold_finds_one_bad_value() {
+        let good = |m: f64| m.is_finite() & (m > 0.0);
+        let v = vec![1.0; 23];
+        assert!(all_hold(&v, good));
+        assert!(all_hold(&[], good));
+        for bad in [f64::NAN, f64::INFINITY, 0.0, -1.0] {
+            for k in [0, 5, 19, 22] {
+                let mut w = v.clone();
+                w[k] = bad;
+                assert!(!all_hold(&w, good), "{bad} at {k}");
+            }
+        }
+    }
+}

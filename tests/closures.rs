@@ -248,7 +248,7 @@ fn limiter_slopes_equal_phi_form() {
     }
 }
 
-/// A criterion's `reads` is honest: replacing a face field it declares unread by zeros (what
+/// A criterion's declared `Dependence::Flow` fields are honest: replacing a face field it declares unread by zeros (what
 /// the integrator leaves there) changes no face's mobility, on apertures, concentrations and
 /// speeds spanning every criterion's window; and each declared field changes some face.
 #[test]
@@ -295,7 +295,7 @@ fn criteria_read_only_what_they_declare() {
     }
     let zeros = vec![0.0; w.len()];
     for (name, b, want) in criteria {
-        assert_eq!(b.reads(), want, "{name}");
+        assert_eq!(b.dependence(), Dependence::Flow(want), "{name}");
         let full = mob(b, &w, &c, &v);
         let seen = mob(
             b,

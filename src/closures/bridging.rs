@@ -20,7 +20,7 @@ pub struct FaceState<'a> {
     /// Local aperture w* at each face [m].
     pub width: &'a [f64],
     /// Particle volume fraction upstream of each face [-] (zeros for a criterion whose
-    /// [`BridgingCriterion::reads`] leaves it out).
+    /// [`Dependence::Flow`] leaves it out).
     pub concentration: &'a [f64],
     /// Fluid speed normal to each face, |v| [m/s] (zeros likewise).
     pub speed: &'a [f64],
@@ -28,21 +28,23 @@ pub struct FaceState<'a> {
     pub diameter: f64,
 }
 
-/// What a criterion reads, so the integrator evaluates it only as often as needed.
+/// What a criterion reads, so the integrator evaluates it only as often as needed and gathers
+/// only the face fields it reads.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
 pub enum Dependence {
     /// B = 1 everywhere: nothing is evaluated.
     Never,
     /// Depends on the aperture only: evaluated once per run (per width update).
     Width,
-    /// Reads the concentration and/or the speed: evaluated every step.
-    Flow,
+    /// Reads these flow fields besides the aperture: evaluated every step. A field left out is
+    /// not gathered and the criterion sees zeros there (the velocity window reads no
+    /// concentration: gathering it was half of its per-step face pass, 3% of an
+    /// elliptic-sand-dynamic run).
+    Flow(Reads),
 }
 
-/// The face fields a [`Dependence::Flow`] criterion reads: the integrator gathers only these every
-/// step (the velocity window reads no concentration: gathering it was half of its per-step face
-/// pass, 3% of an elliptic-sand-dynamic run).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+/// The flow fields a [`Dependence::Flow`] criterion reads.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
 pub struct Reads {
     /// The upstream concentration [`FaceState::concentration`].
     pub concentration: bool,
@@ -50,22 +52,22 @@ pub struct Reads {
     pub speed: bool,
 }
 
+impl Reads {
+    /// Both fields (the default of [`BridgingCriterion::dependence`]).
+    pub const BOTH: Reads = Reads {
+        concentration: true,
+        speed: true,
+    };
+}
+
 /// Bridging criterion: which faces arrest particles.
 #[typetag::serde(tag = "type")]
 pub trait BridgingCriterion: Send + Sync + std::fmt::Debug {
     /// Writes the particle mobility B (1 moves, 0 arrested) of every face. Must not allocate.
     fn mobility(&self, faces: &FaceState<'_>, out: &mut [f64]);
-    /// What the criterion reads.
+    /// What the criterion reads (default: the flow, both fields).
     fn dependence(&self) -> Dependence {
-        Dependence::Flow
-    }
-    /// Which face fields a [`Dependence::Flow`] criterion reads (default: both). Declaring one
-    /// unread lets the integrator skip gathering it; the criterion then sees zeros there.
-    fn reads(&self) -> Reads {
-        Reads {
-            concentration: true,
-            speed: true,
-        }
+        Dependence::Flow(Reads::BOTH)
     }
     /// Checks parameters and precomputes what depends only on them (called once per run).
     fn prepare(&mut self) -> Result<(), ParamError> {

@@ -31,11 +31,11 @@ impl Default for Concentration {
 
 #[typetag::serde(name = "concentration")]
 impl BridgingCriterion for Concentration {
-    fn reads(&self) -> super::Reads {
-        super::Reads {
+    fn dependence(&self) -> super::Dependence {
+        super::Dependence::Flow(super::Reads {
             concentration: true,
             speed: false,
-        }
+        })
     }
     fn mobility(&self, f: &FaceState<'_>, out: &mut [f64]) {
         let b = self.factor;

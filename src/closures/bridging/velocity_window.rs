@@ -39,11 +39,11 @@ impl Default for VelocityWindow {
 
 #[typetag::serde(name = "velocity_window")]
 impl BridgingCriterion for VelocityWindow {
-    fn reads(&self) -> super::Reads {
-        super::Reads {
+    fn dependence(&self) -> super::Dependence {
+        super::Dependence::Flow(super::Reads {
             concentration: false,
             speed: true,
-        }
+        })
     }
     fn mobility(&self, f: &FaceState<'_>, out: &mut [f64]) {
         let inv_d = 1.0 / f.diameter;
