@@ -331,7 +331,8 @@ where
                             e.delta.wall_time_s
                         )
                     })
-                    .unwrap_or_default();
+                    .unwrap_or_default()
+                + &chatter_note(&s);
             Ok(est
                 + &format!(
                     "{}: dp = {:.6} ({:.6e} Pa), {} steps, {:.2} s wall (solve {:.2} s), mass error {:.2e}, max C {:.4}\nwrote {}\n",
@@ -487,4 +488,17 @@ pub fn main() -> std::process::ExitCode {
             std::process::ExitCode::from(2)
         }
     }
+}
+
+/// A line on a run whose bridging chattered (some face's B reversed at least 10 times; a
+/// criterion that only closes faces never reverses one), else empty.
+fn chatter_note(s: &crate::output::summary::Summary) -> String {
+    let c = s.bridging_changes;
+    if c.max_face_reversals < 10 {
+        return String::new();
+    }
+    format!(
+        "bridging chattered: B reversed {} times on {} faces (up to {} times on one face in {} steps), so dp depends on the time step; --estimate-time-error or `proppant study SCENE --vary cfl` measures how much\n",
+        c.reversals, c.reversing_faces, c.max_face_reversals, s.steps
+    )
 }

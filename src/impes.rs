@@ -19,10 +19,13 @@ use crate::grid::Grid;
 use crate::linsolve::{CsrMatrix, LinearSolver, SolveStats, all_hold};
 use crate::scene::Scene;
 
+mod chatter;
 mod guess;
 pub mod pressure;
 pub(crate) mod transport;
 
+use chatter::BridgingChanges;
+pub use chatter::ChangeReport;
 use guess::Guess;
 pub use guess::MAX_GUESS_ORDER;
 
@@ -105,6 +108,8 @@ pub struct StepInfo {
     pub pressure_drop: f64,
     /// The linear solve (`None`: the adaptive pressure update reused the last solution).
     pub solve: Option<SolveStats>,
+    /// Faces whose bridging mobility B changed in this step (see [`ChangeReport`]).
+    pub bridging_changes: u64,
 }
 
 /// Largest number of stages of the transport's SSPRK(s,2) (`numerics.stages`).
@@ -233,6 +238,8 @@ pub struct Simulation<'s> {
     face_v: Vec<f64>,
     /// Particle mobility B of the x-faces, then of the y-faces ([`Simulation::bx`], `by`).
     face_b: Vec<f64>,
+    /// How often B changed and reversed ([`Simulation::bridging_changes`]).
+    b_changes: BridgingChanges,
     gravity_on: bool,
     bridging_dep: Dependence,
     dt_last: f64,
@@ -467,6 +474,7 @@ impl<'s> Simulation<'s> {
             face_v: vec![0.0; flow_faces],
             // B = 1 stays when no criterion arrests anything (the step bound reads it).
             face_b: vec![1.0; nf],
+            b_changes: BridgingChanges::default(),
             gravity_on,
             bridging_dep,
             dt_last: 1e-4 * sc.end_time() / (l / u),
@@ -662,6 +670,7 @@ impl<'s> Simulation<'s> {
             diameter: self.scene.particles.diameter,
         };
         self.scene.bridging.mobility(&fs, &mut self.face_b);
+        self.b_changes.record(&self.face_b);
     }
 
     /// Assembles and solves the pressure equation for the current C, then computes face fluxes.
@@ -976,6 +985,7 @@ impl<'s> Simulation<'s> {
 
     /// One IMPES step, at most `dt_max` long.
     pub fn step(&mut self, dt_max: f64) -> Result<StepInfo> {
+        let changes0 = self.b_changes.changes;
         self.update_width();
         let due = self.lag.as_ref().is_none_or(|l| self.time >= l.next);
         let stats = if due {
@@ -1019,6 +1029,7 @@ impl<'s> Simulation<'s> {
             dt,
             pressure_drop: dp,
             solve: stats,
+            bridging_changes: self.b_changes.changes - changes0,
         })
     }
 
@@ -1162,6 +1173,11 @@ impl<'s> Simulation<'s> {
     /// y-face particle mobility B.
     pub fn by(&self) -> &[f64] {
         &self.face_b[self.grid.xfaces()..]
+    }
+
+    /// How often the bridging mobility changed and reversed on the faces so far.
+    pub fn bridging_changes(&self) -> ChangeReport {
+        self.b_changes.report()
     }
 
     /// Fraction of the channel area whose cells have any arrested face (B = 0).

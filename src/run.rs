@@ -64,12 +64,13 @@ impl Observer for Recorder {
         let _ = match s.solve {
             Some(st) => writeln!(
                 self.csv,
-                "{:.3e},{},{:.3e}",
+                "{:.3e},{},{:.3e},{}",
                 st.relative_residual,
                 st.iterations,
-                st.setup_s + st.solve_s
+                st.setup_s + st.solve_s,
+                s.bridging_changes
             ),
-            None => writeln!(self.csv, ",0,{:.3e}", 0.0),
+            None => writeln!(self.csv, ",0,{:.3e},{}", 0.0, s.bridging_changes),
         };
         if !s.pressure_drop.is_finite() {
             return Err(Error::Run {
@@ -101,7 +102,7 @@ impl Observer for Recorder {
     }
 }
 
-const CSV_HEADER: &str = "t_s,dt_s,pressure_drop,injected,stored,outflow,mass_error,solver_residual,solver_iterations,solver_s\n";
+const CSV_HEADER: &str = "t_s,dt_s,pressure_drop,injected,stored,outflow,mass_error,solver_residual,solver_iterations,solver_s,bridging_changes\n";
 
 /// Writes the final outputs of `sim` into `dir`.
 pub fn write_outputs(

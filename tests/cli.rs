@@ -603,3 +603,41 @@ fn bench_on_two_jobs_matches_single_runs() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `run` says when the bridging chattered (some face's B reversed 10 times or more), with the
+/// counts `summary.json` holds, and says nothing for a criterion evaluated once.
+#[test]
+fn run_reports_chattering_bridging() {
+    let root = common::root();
+    let out = std::env::temp_dir().join(format!("proppant-chatter-{}", std::process::id()));
+    let run = |name: &str| {
+        let p = root.join(format!("examples/scenes/{name}.toml"));
+        let text = cli(&[
+            "run",
+            p.to_str().unwrap(),
+            "--quiet",
+            "--set",
+            "grid.nx=60",
+            "--set",
+            "grid.ny=20",
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .unwrap();
+        let s: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap())
+                .unwrap();
+        (text, s["bridging_changes"].clone(), s["steps"].clone())
+    };
+    let (text, c, steps) = run("linear-sand-dynamic");
+    assert!(c["max_face_reversals"].as_u64().unwrap() >= 10, "{c}");
+    let want = format!(
+        "bridging chattered: B reversed {} times on {} faces (up to {} times on one face in {} steps)",
+        c["reversals"], c["reversing_faces"], c["max_face_reversals"], steps
+    );
+    assert!(text.contains(&want), "{text}\nwanted: {want}");
+    let (text, c, _) = run("linear-sand-standard");
+    assert_eq!(c["changes"], 0, "{c}");
+    assert!(!text.contains("chattered"), "{text}");
+    let _ = std::fs::remove_dir_all(&out);
+}

@@ -400,3 +400,65 @@ fn pool_starts_the_longest_runs_first_and_keeps_the_order() {
         assert_eq!(s.steps, sim.step, "{n}");
     }
 }
+
+/// The velocity window chatters (README, "Measured"): the integrator's counts of B changes and
+/// reversals equal those an observer takes from the faces' B after every step, step by step;
+/// the kinematic criterion (aperture only, evaluated once) never changes B.
+#[test]
+fn bridging_changes_are_counted_as_an_observer_sees_them() {
+    #[derive(Default)]
+    struct Count {
+        prev: Vec<f64>,
+        dir: Vec<i8>,
+        changes: u64,
+        reversals: u64,
+        steps: usize,
+    }
+    impl Observer for Count {
+        fn on_step(&mut self, sim: &Simulation<'_>, s: &StepInfo) -> proppant::error::Result<()> {
+            let b: Vec<f64> = sim.bx().iter().chain(sim.by()).copied().collect();
+            let mut step = 0;
+            if self.prev.is_empty() {
+                // The first evaluation (in step 1 for a flow criterion) counts nothing.
+                self.dir = vec![0; b.len()];
+            } else {
+                for ((new, old), dir) in b.iter().zip(&self.prev).zip(&mut self.dir) {
+                    if new != old {
+                        let d = if new > old { 1 } else { -1 };
+                        self.reversals += u64::from(*dir == -d);
+                        *dir = d;
+                        step += 1;
+                    }
+                }
+            }
+            self.prev = b;
+            self.changes += step;
+            self.steps += 1;
+            let r = sim.bridging_changes();
+            assert_eq!(s.bridging_changes, step, "step {}", s.step);
+            assert_eq!(
+                (r.changes, r.reversals),
+                (self.changes, self.reversals),
+                "step {}",
+                s.step
+            );
+            Ok(())
+        }
+    }
+    let s = paper("elliptic-neutral-dynamic", &[]);
+    let mut sim = Simulation::new(&s).unwrap();
+    let mut obs = Count::default();
+    sim.run(&mut obs).unwrap();
+    assert!(
+        obs.reversals > 0 && obs.steps > 100,
+        "no chattering to count"
+    );
+    let s = paper("elliptic-neutral-standard", &[]);
+    let mut sim = Simulation::new(&s).unwrap();
+    let mut obs = Count::default();
+    sim.run(&mut obs).unwrap();
+    assert!(sim.bridged_area_fraction() > 0.1);
+    let r = sim.bridging_changes();
+    assert_eq!((r.changes, r.reversals, r.reversing_faces), (0, 0, 0));
+    assert_eq!(obs.changes, 0);
+}

@@ -2,7 +2,7 @@
 
 use serde::Serialize;
 
-use crate::impes::{MassBalance, PhaseTimes, Scales, Simulation};
+use crate::impes::{ChangeReport, MassBalance, PhaseTimes, Scales, Simulation};
 
 /// Pressure drop, dimensionless and in Pa.
 #[derive(Debug, Clone, Serialize)]
@@ -73,6 +73,10 @@ pub struct Summary {
     pub concentration: ConcentrationBlock,
     /// Fraction of cells with an arrested face.
     pub bridged_area_fraction: f64,
+    /// How often the bridging mobility B changed on a face after its first evaluation and how
+    /// often a change undid the face's previous one: reversals on many steps mean the criterion
+    /// chatters at the time step and Delta p depends on the step.
+    pub bridging_changes: ChangeReport,
     /// Fraction of cells at C_max.
     pub packed_area_fraction: f64,
     /// Flux scalings by the packing limiter.
@@ -185,6 +189,7 @@ impl Summary {
                 mean: sim.c.iter().sum::<f64>() / n,
             },
             bridged_area_fraction: sim.bridged_area_fraction(),
+            bridging_changes: sim.bridging_changes(),
             packed_area_fraction: sim.packed_area_fraction(),
             limited_fluxes: sim.limited_fluxes,
             grid: [sim.grid.nx, sim.grid.ny],
