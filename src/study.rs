@@ -46,6 +46,9 @@ pub struct Level {
     pub dp: f64,
     /// Relative mass-balance error.
     pub mass_error: f64,
+    /// Bridging-mobility reversals: in all, and the most on one face (growing with the steps
+    /// when the criterion chatters at the time step).
+    pub reversals: (u64, u32),
     /// Final C (with its grid) for the L1 comparison.
     pub c: Vec<f64>,
     /// Grid.
@@ -64,6 +67,10 @@ fn run_level(text: &str, base: &Path, sets: &[String]) -> Result<Level> {
         solves: sim.pressure_solves,
         dp: sim.pressure_drop(),
         mass_error: sim.mass.relative_error(),
+        reversals: {
+            let r = sim.bridging_changes();
+            (r.reversals, r.max_face_reversals)
+        },
         c: sim.c.clone(),
         grid: (sim.grid.nx, sim.grid.ny),
     })
@@ -246,11 +253,12 @@ pub fn run(
     );
     let _ = writeln!(
         s,
-        "| setting | wall [s] | steps | pressure solves | dp | mass error | error of dp | L1 error of C |"
+        "| setting | wall [s] | steps | pressure solves | dp | mass error | error of dp | L1 error of C | B reversals (most on a face) |"
     );
-    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|");
-    let mut csv =
-        String::from("setting,wall_s,steps,pressure_solves,dp,mass_error,dp_error,c_l1_error\n");
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|");
+    let mut csv = String::from(
+        "setting,wall_s,steps,pressure_solves,dp,mass_error,dp_error,c_l1_error,b_reversals,b_max_face_reversals\n",
+    );
     let mut pts = Vec::new();
     for l in &results {
         let err = (l.dp - dp_ref).abs();
@@ -267,13 +275,31 @@ pub fn run(
         };
         let _ = writeln!(
             s,
-            "| {} | {:.2} | {} | {} | {:.6} | {:.1e} | {:.3e} | {:.3e} |",
-            l.setting, l.wall_s, l.steps, l.solves, l.dp, l.mass_error, err, l1
+            "| {} | {:.2} | {} | {} | {:.6} | {:.1e} | {:.3e} | {:.3e} | {} ({}) |",
+            l.setting,
+            l.wall_s,
+            l.steps,
+            l.solves,
+            l.dp,
+            l.mass_error,
+            err,
+            l1,
+            l.reversals.0,
+            l.reversals.1
         );
         let _ = writeln!(
             csv,
-            "{},{},{},{},{},{:e},{:e},{:e}",
-            l.setting, l.wall_s, l.steps, l.solves, l.dp, l.mass_error, err, l1
+            "{},{},{},{},{},{:e},{:e},{:e},{},{}",
+            l.setting,
+            l.wall_s,
+            l.steps,
+            l.solves,
+            l.dp,
+            l.mass_error,
+            err,
+            l1,
+            l.reversals.0,
+            l.reversals.1
         );
         if err > 0.0 {
             pts.push((l.wall_s, err));

@@ -452,7 +452,15 @@ fn study_of_the_clean_channel_shows_second_order() {
     ])
     .unwrap();
     // Five limiters and the reference, the scene's limiter on the grid refined by 2. Upwind is
-    // first order, so its C is the farthest from the reference (L1 error, last column).
+    // first order, so its C is the farthest from the reference (the L1 error column).
+    let header: Vec<&str> = text
+        .lines()
+        .find(|l| l.starts_with("| setting"))
+        .unwrap_or_else(|| panic!("{text}"))
+        .split('|')
+        .map(str::trim)
+        .collect();
+    let col = header.iter().position(|h| *h == "L1 error of C").unwrap();
     let rows: Vec<Vec<&str>> = text
         .lines()
         .filter(|l| l.starts_with("| ") && !l.starts_with("| setting"))
@@ -460,7 +468,7 @@ fn study_of_the_clean_channel_shows_second_order() {
         .collect();
     assert_eq!(rows.len(), 6, "{text}");
     assert!(rows[5][1].starts_with("reference: mc at"), "{text}");
-    let l1 = |r: &Vec<&str>| -> f64 { r[r.len() - 2].parse().unwrap() };
+    let l1 = |r: &Vec<&str>| -> f64 { r[col].parse().unwrap() };
     let upwind = rows.iter().find(|r| r[1] == "upwind").unwrap();
     for r in &rows[..5] {
         assert!(l1(r) > 0.0 && l1(r) <= l1(upwind), "{text}");
@@ -468,7 +476,7 @@ fn study_of_the_clean_channel_shows_second_order() {
     assert!(cli(&["study", p.to_str().unwrap(), "--levels", "1"]).is_err());
     // Stages 4, 3, 2 and the reference (2 stages at a quarter of the Courant number): a step is
     // s - 1 Euler bounds, so the steps fall as 1 / (s - 1) (the last step of each run is cut to
-    // the end time: +-1); every CSV row has the header's eight fields.
+    // the end time: +-1); every CSV row has the header's ten fields.
     cli(&[
         "study",
         p.to_str().unwrap(),
@@ -489,7 +497,7 @@ fn study_of_the_clean_channel_shows_second_order() {
     let csv = std::fs::read_to_string(out.join("study_base_stages.csv")).unwrap();
     let rows: Vec<Vec<&str>> = csv.lines().map(|l| l.split(',').collect()).collect();
     assert_eq!(rows.len(), 5, "{csv}");
-    assert!(rows.iter().all(|r| r.len() == 8), "{csv}");
+    assert!(rows.iter().all(|r| r.len() == 10), "{csv}");
     let steps: Vec<f64> = rows[1..].iter().map(|r| r[2].parse().unwrap()).collect();
     let (s4, s3, s2, reference) = (steps[0], steps[1], steps[2], steps[3]);
     assert!(s4 >= 20.0, "too few steps to tell: {csv}");
