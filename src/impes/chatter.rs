@@ -49,17 +49,19 @@ impl BridgingChanges {
             self.last = 0;
             return;
         }
-        const L: usize = 8;
+        // Blocks of 64 faces tested by or-ing the bits' xor: one vectorised pass where nothing
+        // changed (most faces, most steps; a lane-wise `!=` with a test per 8 faces was 2% of an
+        // elliptic-sand-dynamic run). Bits differ where values are equal only for -0 / +0, which
+        // the per-face test below skips.
+        const L: usize = 64;
         let mut last = 0usize;
         let chunks = b.chunks(L).zip(self.prev.chunks_mut(L)).enumerate();
         for (c, (new, old)) in chunks {
-            // Lane-wise, so the common no-change case vectorises (`!=` is true for NaN, which a
-            // criterion must not return anyway).
-            if !new
+            let bits = new
                 .iter()
                 .zip(old.iter())
-                .fold(false, |a, (n, o)| a | (n != o))
-            {
+                .fold(0u64, |a, (n, o)| a | (n.to_bits() ^ o.to_bits()));
+            if bits == 0 {
                 continue;
             }
             for (l, (n, o)) in new.iter().zip(old.iter_mut()).enumerate() {
@@ -99,8 +101,8 @@ mod tests {
     #[test]
     fn counts_changes_and_reversals_per_face() {
         let mut c = BridgingChanges::default();
-        // 19 faces: the chunk boundary (8) and the short last chunk are crossed.
-        let mut b = vec![1.0; 19];
+        // 150 faces: the block boundaries (64, 128) and the short last block are crossed.
+        let mut b = vec![1.0; 150];
         c.record(&b);
         assert_eq!(
             c.report(),
@@ -111,12 +113,12 @@ mod tests {
                 max_face_reversals: 0
             }
         );
-        // Face 3 closes, opens, closes (two reversals); face 17 closes once; face 9 goes 1 ->
-        // 0.5 -> 0 (two changes the same way: no reversal).
+        // Face 63 closes, opens, closes (two reversals); face 140 closes once; face 64 goes 1
+        // -> 0.5 -> 0 (two changes the same way: no reversal).
         let steps: [&[(usize, f64)]; 3] = [
-            &[(3, 0.0), (17, 0.0), (9, 0.5)],
-            &[(3, 1.0), (9, 0.0)],
-            &[(3, 0.0)],
+            &[(63, 0.0), (140, 0.0), (64, 0.5)],
+            &[(63, 1.0), (64, 0.0)],
+            &[(63, 0.0)],
         ];
         let mut lasts = Vec::new();
         for s in steps {
@@ -136,7 +138,10 @@ mod tests {
                 max_face_reversals: 2
             }
         );
-        // An evaluation that changes nothing counts nothing.
+        // An evaluation that changes nothing counts nothing; -0 for 0 is no change.
+        c.record(&b);
+        assert_eq!((c.last, c.changes), (0, 6));
+        b[63] = -0.0;
         c.record(&b);
         assert_eq!((c.last, c.changes), (0, 6));
     }
