@@ -131,9 +131,9 @@ enum Command {
         /// Override a value in every scene, e.g. --set linear_solver.type=cholesky.
         #[arg(long = "set", value_name = "KEY=VALUE")]
         sets: Vec<String>,
-        /// An earlier bench.csv of the same grid (e.g. from `bench --set numerics.cfl=0.225`;
-        /// examples/reference/ has one at 301 x 101): adds each scene's relative Delta p error
-        /// against it.
+        /// An earlier bench.csv of the same grid (e.g. from `bench --set numerics.cfl=0.05625`;
+        /// examples/reference/ has that one at 301 x 101): adds each scene's relative Delta p
+        /// error against it.
         #[arg(long, value_name = "BENCH_CSV")]
         reference: Option<PathBuf>,
         /// Output folder for bench.md, bench.csv and bench.png.

@@ -93,6 +93,8 @@ pub struct PaperResult {
     pub mass_error: f64,
     /// Time per phase [s].
     pub phases: crate::impes::PhaseTimes,
+    /// How often the bridging mobility changed and reversed (chattering, `summary.json`).
+    pub bridging_changes: crate::impes::ChangeReport,
 }
 
 /// Loads an embedded paper scene with overrides.
@@ -178,6 +180,7 @@ pub fn compare(
             wall_s: s.wall_time_s,
             mass_error: s.mass_balance.relative_error,
             phases: s.time_per_phase_s,
+            bridging_changes: s.bridging_changes,
         });
     }
     let table = format_table(&results, nx, ny, jobs, wall);
@@ -229,16 +232,16 @@ pub fn format_table(
     }
     let _ = writeln!(
         s,
-        "\n| run | steps | wall [s] | assembly [ms/step] | solver setup [ms/step] | solve [ms/step] | transport [ms/step] | mass error |"
+        "\n| run | steps | wall [s] | assembly [ms/step] | solver setup [ms/step] | solve [ms/step] | transport [ms/step] | mass error | B reversals (most on a face) |"
     );
-    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|");
     let mut total = 0.0;
     for r in results {
         let per = |t: f64| 1e3 * t / r.steps.max(1) as f64;
         total += r.wall_s;
         let _ = writeln!(
             s,
-            "| {} | {} | {:.2} | {:.3} | {:.3} | {:.3} | {:.3} | {:.1e} |",
+            "| {} | {} | {:.2} | {:.3} | {:.3} | {:.3} | {:.3} | {:.1e} | {} ({}) |",
             r.name,
             r.steps,
             r.wall_s,
@@ -246,12 +249,23 @@ pub fn format_table(
             per(r.phases.solver_setup),
             per(r.phases.solve),
             per(r.phases.transport),
-            r.mass_error
+            r.mass_error,
+            r.bridging_changes.reversals,
+            r.bridging_changes.max_face_reversals
         );
     }
     let _ = writeln!(
         s,
         "{wall:.1} s wall on {jobs} thread(s) (sum of the runs' time loops {total:.1} s)"
     );
+    if results
+        .iter()
+        .any(|r| r.bridging_changes.max_face_reversals >= 10)
+    {
+        let _ = writeln!(
+            s,
+            "Runs with a face whose B reversed 10 times or more chatter at the time step: their Delta p depends on the step (`proppant study SCENE --vary cfl`)."
+        );
+    }
     s
 }
