@@ -273,33 +273,16 @@ pub fn run(
             let r = restrict(&reference.c, reference.grid, f);
             l.c.iter().zip(&r).map(|(a, b)| (a - b).abs()).sum::<f64>() / l.c.len() as f64
         };
+        let (set, wall, steps, solves, dp, mass) =
+            (&l.setting, l.wall_s, l.steps, l.solves, l.dp, l.mass_error);
+        let (rev, most) = l.reversals;
         let _ = writeln!(
             s,
-            "| {} | {:.2} | {} | {} | {:.6} | {:.1e} | {:.3e} | {:.3e} | {} ({}) |",
-            l.setting,
-            l.wall_s,
-            l.steps,
-            l.solves,
-            l.dp,
-            l.mass_error,
-            err,
-            l1,
-            l.reversals.0,
-            l.reversals.1
+            "| {set} | {wall:.2} | {steps} | {solves} | {dp:.6} | {mass:.1e} | {err:.3e} | {l1:.3e} | {rev} ({most}) |"
         );
         let _ = writeln!(
             csv,
-            "{},{},{},{},{},{:e},{:e},{:e},{},{}",
-            l.setting,
-            l.wall_s,
-            l.steps,
-            l.solves,
-            l.dp,
-            l.mass_error,
-            err,
-            l1,
-            l.reversals.0,
-            l.reversals.1
+            "{set},{wall},{steps},{solves},{dp},{mass:e},{err:e},{l1:e},{rev},{most}"
         );
         if err > 0.0 {
             pts.push((l.wall_s, err));
