@@ -108,7 +108,7 @@ pub struct StepInfo {
     pub pressure_drop: f64,
     /// The linear solve (`None`: the adaptive pressure update reused the last solution).
     pub solve: Option<SolveStats>,
-    /// Faces whose bridging mobility B changed in this step (see [`ChangeReport`]).
+    /// Changes of the bridging mobility B on any face in this step (see [`ChangeReport`]).
     pub bridging_changes: u64,
 }
 

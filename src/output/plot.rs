@@ -148,6 +148,29 @@ pub struct Series {
     pub points: Vec<(f64, f64)>,
 }
 
+/// Ticks of a log axis over [a, b] (0 < a < b): 1, 2 and 5 times the powers of ten inside, or
+/// 1 to 9 times them where that leaves fewer than three.
+fn log_ticks(a: f64, b: f64) -> Vec<f64> {
+    let (lo, hi) = (a.log10().floor() as i32, b.log10().ceil() as i32);
+    // Parsed from "me k", the f64 nearest the decimal, so the label prints as "5e-6", not as
+    // the product 5 * 10^-6 = 4.9999999999999996e-6.
+    let pick = |ms: &[u32]| -> Vec<f64> {
+        (lo..=hi)
+            .flat_map(|k| {
+                ms.iter()
+                    .filter_map(move |m| format!("{m}e{k}").parse().ok())
+            })
+            .filter(|v| (a..=b).contains(v))
+            .collect()
+    };
+    let t = pick(&[1, 2, 5]);
+    if t.len() >= 3 {
+        t
+    } else {
+        pick(&[1, 2, 3, 4, 5, 6, 7, 8, 9])
+    }
+}
+
 /// A line plot with optional log axes, written atomically.
 pub fn write_line_plot(
     title: &str,
@@ -241,10 +264,16 @@ pub fn write_line_plot(
                     .map_err(|e| plot_err(path, e))?;
             }};
         }
+        // Plotters' own log key points labelled only 1 and 2 on an axis spanning less than a
+        // decade (the study plots' errors from 0.2 to 1.5): ticks at 1, 2 and 5 per decade.
+        let (lx, ly) = (
+            || (x0..x1).log_scale().with_key_points(log_ticks(x0, x1)),
+            || (y0..y1).log_scale().with_key_points(log_ticks(y0, y1)),
+        );
         match log {
-            (true, true) => draw!((x0..x1).log_scale(), (y0..y1).log_scale()),
-            (true, false) => draw!((x0..x1).log_scale(), y0..y1),
-            (false, true) => draw!(x0..x1, (y0..y1).log_scale()),
+            (true, true) => draw!(lx(), ly()),
+            (true, false) => draw!(lx(), y0..y1),
+            (false, true) => draw!(x0..x1, ly()),
             (false, false) => draw!(x0..x1, y0..y1),
         }
         root.present().map_err(|e| plot_err(path, e))?;
@@ -516,4 +545,21 @@ pub fn write_stacked_bars(
         root.present().map_err(|e| plot_err(path, e))?;
     }
     std::fs::rename(&tmp, path).map_err(|e| Error::io(path, e))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::log_ticks;
+
+    /// 1-2-5 per decade inside the range, 1 to 9 where that gives fewer than three, each the f64
+    /// nearest its decimal (so it prints as one).
+    #[test]
+    fn log_ticks_are_round_decimals_inside_the_range() {
+        assert_eq!(log_ticks(0.13, 2.3), [0.2, 0.5, 1.0, 2.0]);
+        assert_eq!(log_ticks(1.5, 4.5), [2.0, 3.0, 4.0]);
+        let t = log_ticks(4e-6, 6.1e-6);
+        assert_eq!(t, [4e-6, 5e-6, 6e-6]);
+        assert_eq!(format!("{}", t[1]), "0.000005");
+        assert_eq!(log_ticks(3e-3, 2e1).len(), 12);
+    }
 }
