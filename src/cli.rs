@@ -498,7 +498,7 @@ fn chatter_note(s: &crate::output::summary::Summary) -> String {
         return String::new();
     }
     format!(
-        "bridging chattered: B reversed {} times on {} faces (up to {} times on one face in {} steps), so dp depends on the time step; --estimate-time-error or `proppant study SCENE --vary cfl` measures how much\n",
+        "bridging chattered: B reversed {} times on {} faces (up to {} times on one face in {} steps), so dp depends on the time step; check it with `proppant study SCENE --vary cfl --levels 6` (--estimate-time-error gives its order)\n",
         c.reversals, c.reversing_faces, c.max_face_reversals, s.steps
     )
 }
