@@ -490,11 +490,11 @@ pub fn main() -> std::process::ExitCode {
     }
 }
 
-/// A line on a run whose bridging chattered (some face's B reversed at least 10 times; a
-/// criterion that only closes faces never reverses one), else empty.
+/// A line on a run whose bridging chattered ([`crate::impes::ChangeReport::chattered`]), else
+/// empty.
 fn chatter_note(s: &crate::output::summary::Summary) -> String {
     let c = s.bridging_changes;
-    if c.max_face_reversals < 10 {
+    if !c.chattered() {
         return String::new();
     }
     format!(

@@ -25,7 +25,7 @@ pub mod pressure;
 pub(crate) mod transport;
 
 use chatter::BridgingChanges;
-pub use chatter::ChangeReport;
+pub use chatter::{CHATTER_REVERSALS, ChangeReport};
 use guess::Guess;
 pub use guess::MAX_GUESS_ORDER;
 

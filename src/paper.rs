@@ -258,13 +258,11 @@ pub fn format_table(
         s,
         "{wall:.1} s wall on {jobs} thread(s) (sum of the runs' time loops {total:.1} s)"
     );
-    if results
-        .iter()
-        .any(|r| r.bridging_changes.max_face_reversals >= 10)
-    {
+    if results.iter().any(|r| r.bridging_changes.chattered()) {
         let _ = writeln!(
             s,
-            "Runs with a face whose B reversed 10 times or more chatter at the time step: their Delta p depends on the step (`proppant study SCENE --vary cfl`)."
+            "Runs with a face whose B reversed {} times or more chatter at the time step: their Delta p depends on the step (`proppant study SCENE --vary cfl`).",
+            crate::impes::CHATTER_REVERSALS
         );
     }
     s

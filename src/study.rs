@@ -46,9 +46,9 @@ pub struct Level {
     pub dp: f64,
     /// Relative mass-balance error.
     pub mass_error: f64,
-    /// Bridging-mobility reversals: in all, and the most on one face (growing with the steps
-    /// when the criterion chatters at the time step).
-    pub reversals: (u64, u32),
+    /// Bridging-mobility changes and reversals (the reversals grow with the steps when the
+    /// criterion chatters at the time step).
+    pub bridging: crate::impes::ChangeReport,
     /// Final C (with its grid) for the L1 comparison.
     pub c: Vec<f64>,
     /// Grid.
@@ -67,10 +67,7 @@ fn run_level(text: &str, base: &Path, sets: &[String]) -> Result<Level> {
         solves: sim.pressure_solves,
         dp: sim.pressure_drop(),
         mass_error: sim.mass.relative_error(),
-        reversals: {
-            let r = sim.bridging_changes();
-            (r.reversals, r.max_face_reversals)
-        },
+        bridging: sim.bridging_changes(),
         c: sim.c.clone(),
         grid: (sim.grid.nx, sim.grid.ny),
     })
@@ -275,7 +272,7 @@ pub fn run(
         };
         let (set, wall, steps, solves, dp, mass) =
             (&l.setting, l.wall_s, l.steps, l.solves, l.dp, l.mass_error);
-        let (rev, most) = l.reversals;
+        let (rev, most) = (l.bridging.reversals, l.bridging.max_face_reversals);
         let _ = writeln!(
             s,
             "| {set} | {wall:.2} | {steps} | {solves} | {dp:.6} | {mass:.1e} | {err:.3e} | {l1:.3e} | {rev} ({most}) |"

@@ -22,8 +22,6 @@ pub struct BridgingChanges {
     pub changes: u64,
     /// Changes whose sign is opposite to the face's previous change.
     pub reversals: u64,
-    /// Changes at the last evaluation.
-    pub last: usize,
 }
 
 /// The `bridging_changes` block of `summary.json`.
@@ -39,6 +37,18 @@ pub struct ChangeReport {
     pub max_face_reversals: u32,
 }
 
+impl ChangeReport {
+    /// Whether some face reversed [`CHATTER_REVERSALS`] times or more: the run chattered at the
+    /// time step (what `run` and the paper table say of it).
+    pub fn chattered(&self) -> bool {
+        self.max_face_reversals >= CHATTER_REVERSALS
+    }
+}
+
+/// Reversals on one face from which a run is said to chatter: a criterion that only closes
+/// faces never reverses one, and a face that did so 10 times is oscillating, not released once.
+pub const CHATTER_REVERSALS: u32 = 10;
+
 impl BridgingChanges {
     /// Compares the criterion's new output `b` with the last one and counts.
     pub fn record(&mut self, b: &[f64]) {
@@ -46,7 +56,6 @@ impl BridgingChanges {
             self.prev = b.to_vec();
             self.dir = vec![0; b.len()];
             self.reversals_at = vec![0; b.len()];
-            self.last = 0;
             return;
         }
         // Blocks of 64 faces tested by or-ing the bits' xor: one vectorised pass where nothing
@@ -80,7 +89,6 @@ impl BridgingChanges {
             }
         }
         self.changes += last as u64;
-        self.last = last;
     }
 
     /// The totals and the per-face extremes.
@@ -125,8 +133,9 @@ mod tests {
             for (k, v) in s {
                 b[*k] = *v;
             }
+            let before = c.changes;
             c.record(&b);
-            lasts.push(c.last);
+            lasts.push(c.changes - before);
         }
         assert_eq!(lasts, [3, 2, 1]);
         assert_eq!(
@@ -140,9 +149,9 @@ mod tests {
         );
         // An evaluation that changes nothing counts nothing; -0 for 0 is no change.
         c.record(&b);
-        assert_eq!((c.last, c.changes), (0, 6));
+        assert_eq!(c.changes, 6);
         b[63] = -0.0;
         c.record(&b);
-        assert_eq!((c.last, c.changes), (0, 6));
+        assert_eq!(c.changes, 6);
     }
 }
