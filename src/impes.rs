@@ -16,7 +16,7 @@ use crate::closures::settling::SettlingContext;
 use crate::closures::width::WidthContext;
 use crate::error::{Error, Result};
 use crate::grid::Grid;
-use crate::linsolve::{CsrMatrix, LinearSolver, SolveStats, all_hold};
+use crate::linsolve::{CsrMatrix, LinearSolver, SolveStats, all_finite, all_in};
 use crate::scene::Scene;
 
 mod chatter;
@@ -690,9 +690,13 @@ impl<'s> Simulation<'s> {
         };
         sc.packing
             .mobility(&pctx, sc.rheology.as_ref(), &self.w, &self.c, &mut self.mob);
-        let good = |m: f64| m.is_finite() & (m > 0.0);
-        if !all_hold(&self.mob, good) {
-            let bad = self.mob.iter().position(|m| !good(*m)).unwrap_or(0);
+        // Finite and > 0.
+        if !all_in(&self.mob, 0.0, f64::MAX) {
+            let bad = self
+                .mob
+                .iter()
+                .position(|m| !(*m > 0.0 && *m <= f64::MAX))
+                .unwrap_or(0);
             return Err(run_err(
                 self.time,
                 self.step,
@@ -787,7 +791,7 @@ impl<'s> Simulation<'s> {
                 solver: label(),
                 msg,
             })?;
-        if !stats.relative_residual.is_finite() || !all_hold(&self.p_dev, f64::is_finite) {
+        if !stats.relative_residual.is_finite() || !all_finite(&self.p_dev) {
             return Err(run_err(
                 self.time,
                 self.step,

@@ -291,19 +291,28 @@ pub trait PreconditionerSpec: Send + Sync + std::fmt::Debug {
     fn build(&self, a: &CsrMatrix) -> Result<Box<dyn Preconditioner>, String>;
 }
 
-/// Whether `pred` holds for every value. The lanes do not short-circuit, so the scan
-/// vectorises (an early exit is a branch per value); the time loop's checks all pass but once.
-pub(crate) fn all_hold(v: &[f64], pred: impl Fn(f64) -> bool) -> bool {
-    // The lanes' flags as 0.0 / 1.0 selects: bool lanes were packed into bytes one by one.
+/// Whether every value lies in (lo, hi]: with lo = -inf and hi = f64::MAX, whether all are
+/// finite; with lo = 0, finite and positive (NaN fails both comparisons). Two float compares
+/// per value in lanes that do not short-circuit, so the scan vectorises; `is_finite`'s
+/// integer test packed each lane's flag into a byte one by one (two thirds of
+/// `solve_pressure`'s own time on elliptic-sand-standard). The time loop's checks all pass
+/// but once.
+pub(crate) fn all_in(v: &[f64], lo: f64, hi: f64) -> bool {
+    let inside = |x: f64| (x > lo) & (x <= hi);
     let mut ok = [1.0f64; 4];
     let chunks = v.chunks_exact(4);
-    let tail = chunks.remainder().iter().all(|x| pred(*x));
+    let tail = chunks.remainder().iter().all(|x| inside(*x));
     for c in chunks {
         for l in 0..4 {
-            ok[l] = if pred(c[l]) { ok[l] } else { 0.0 };
+            ok[l] = if inside(c[l]) { ok[l] } else { 0.0 };
         }
     }
     tail && ok.iter().all(|o| *o == 1.0)
+}
+
+/// Whether every value is finite ([`all_in`]).
+pub(crate) fn all_finite(v: &[f64]) -> bool {
+    all_in(v, f64::NEG_INFINITY, f64::MAX)
 }
 
 /// Times `f`.
@@ -357,22 +366,26 @@ pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
 
 #[cfg(test)]
 mod tests {
-    use super::all_hold;
+    use super::{all_finite, all_in};
 
     /// The finiteness checks (the time loop's and the Krylov solvers'): one bad value anywhere
     /// (in the lanes or the tail) fails them.
     #[test]
-    fn all_hold_finds_one_bad_value() {
-        let good = |m: f64| m.is_finite() & (m > 0.0);
+    fn all_in_finds_one_bad_value() {
         let v = vec![1.0; 23];
-        assert!(all_hold(&v, good));
-        assert!(all_hold(&[], good));
-        for bad in [f64::NAN, f64::INFINITY, 0.0, -1.0] {
+        assert!(all_in(&v, 0.0, f64::MAX) && all_finite(&v));
+        assert!(all_in(&[], 0.0, f64::MAX) && all_finite(&[]));
+        for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY, 0.0, -1.0] {
             for k in [0, 5, 19, 22] {
                 let mut w = v.clone();
                 w[k] = bad;
-                assert!(!all_hold(&w, good), "{bad} at {k}");
+                assert!(!all_in(&w, 0.0, f64::MAX), "{bad} at {k}");
+                assert_eq!(all_finite(&w), bad.is_finite(), "{bad} at {k}");
             }
         }
+        // The largest finite values pass, the bounds are (lo, hi].
+        assert!(all_finite(&[f64::MAX, -f64::MAX, 0.0, -0.0, 1e-310]));
+        assert!(!all_in(&[1.0, 2.0, 3.0, 2.0, 2.5], 1.0, 3.0));
+        assert!(all_in(&[1.5, 2.0, 3.0, 2.0, 2.5], 1.0, 3.0));
     }
 }

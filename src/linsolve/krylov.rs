@@ -533,7 +533,7 @@ impl LinearSolver for KrylovSolver {
                     }
                     Err(e) => return Err(e),
                 }
-                if !super::all_hold(x, f64::is_finite) {
+                if !super::all_finite(x) {
                     return Err("the iterate became non-finite".to_string());
                 }
                 if bn == 0.0 {
