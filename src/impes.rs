@@ -1037,6 +1037,8 @@ impl<'s> Simulation<'s> {
         })
     }
 
+    /// The step's transport; `self.extent` must hold the row ranges of the current C
+    /// (`stable_dt`, just before it in `step`, finds them).
     fn advance(&mut self, dt: f64, c_in: f64) -> Result<()> {
         let sc = self.scene;
         let bridged = self.bridging_dep != Dependence::Never;
@@ -1069,7 +1071,8 @@ impl<'s> Simulation<'s> {
         let (mut inl, mut out) = (0.0, 0.0);
         for i in 0..stages {
             let (inp_m, out_m, out_zero) = if i == 0 {
-                tr.fluxes(&inp, &self.c);
+                // `stable_dt` found c's row ranges for this step.
+                tr.fluxes_given(&inp, &self.c, &self.extent);
                 (&self.m, &mut self.m1, &mut self.m1_zero)
             } else {
                 tr.fluxes(&inp, &self.c1);

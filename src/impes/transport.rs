@@ -110,6 +110,30 @@ impl Transport {
 
     /// Particle face fluxes (per face, nondimensional) of concentration field `c`.
     pub fn fluxes(&mut self, s: &StageInputs<'_>, c: &[f64]) {
+        let nx = s.grid.nx;
+        for (e, row) in self.extent.iter_mut().zip(c.chunks_exact(nx)) {
+            *e = if self.skip_clear {
+                nonzero_range(row)
+            } else {
+                (0, nx)
+            };
+        }
+        self.fluxes_known(s, c);
+    }
+
+    /// [`Transport::fluxes`] of a `c` whose rows' ranges with C != 0 ([`nonzero_range`]) are
+    /// `extent`: the step's first stage reuses those the step bound found ([`bound_reach`]), so
+    /// each step scans its start's rows once.
+    pub fn fluxes_given(&mut self, s: &StageInputs<'_>, c: &[f64], extent: &[(usize, usize)]) {
+        if self.skip_clear {
+            self.extent.copy_from_slice(extent);
+        } else {
+            self.extent.fill((0, s.grid.nx));
+        }
+        self.fluxes_known(s, c);
+    }
+
+    fn fluxes_known(&mut self, s: &StageInputs<'_>, c: &[f64]) {
         // One monomorphised loop per limiter: the match is outside the cell loop.
         match s.limiter {
             Limiter::Upwind => self.fluxes_with(s, c, |_, _| 0.0),
@@ -133,13 +157,6 @@ impl Transport {
         let g = s.grid;
         let (nx, ny) = (g.nx, g.ny);
         let settle = s.settling.is_some();
-        for (e, row) in self.extent.iter_mut().zip(c.chunks_exact(nx)) {
-            *e = if self.skip_clear {
-                nonzero_range(row)
-            } else {
-                (0, nx)
-            };
-        }
         let extent = &self.extent;
         let hull = |j0: usize, j1: usize| rows_hull(extent, j0, j1, nx);
         let (sx, mut sy_dn, mut sy_up) = (&mut self.sx, &mut self.sy, &mut self.sy2);

@@ -206,8 +206,10 @@ impl KrylovSolver {
         };
         let pc = &mut self.pc;
         product(pc.as_ref(), a, x, q);
-        for i in 0..a.n {
-            r[i] = b[i] - q[i];
+        // Zipped, so that it vectorises (indexed, its bounds checks kept it scalar: a fifth of
+        // CG's own time on elliptic-sand-standard's early steps of 1-2 iterations).
+        for ((r, b), q) in r.iter_mut().zip(&b[..a.n]).zip(&q[..a.n]) {
+            *r = b - q;
         }
         if stop.met(norm(r), x) {
             return Ok(0);
