@@ -16,7 +16,7 @@ use crate::closures::settling::SettlingContext;
 use crate::closures::width::WidthContext;
 use crate::error::{Error, Result};
 use crate::grid::Grid;
-use crate::linsolve::{CsrMatrix, LinearSolver, SolveStats, all_finite, all_in};
+use crate::linsolve::{CsrMatrix, LinearSolver, SolveStats, all_finite, all_in, inside};
 use crate::scene::Scene;
 
 mod chatter;
@@ -691,11 +691,12 @@ impl<'s> Simulation<'s> {
         sc.packing
             .mobility(&pctx, sc.rheology.as_ref(), &self.w, &self.c, &mut self.mob);
         // Finite and > 0.
-        if !all_in(&self.mob, 0.0, f64::MAX) {
+        let (lo, hi) = (0.0, f64::MAX);
+        if !all_in(&self.mob, lo, hi) {
             let bad = self
                 .mob
                 .iter()
-                .position(|m| !(*m > 0.0 && *m <= f64::MAX))
+                .position(|m| !inside(*m, lo, hi))
                 .unwrap_or(0);
             return Err(run_err(
                 self.time,

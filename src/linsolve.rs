@@ -298,16 +298,21 @@ pub trait PreconditionerSpec: Send + Sync + std::fmt::Debug {
 /// `solve_pressure`'s own time on elliptic-sand-standard). The time loop's checks all pass
 /// but once.
 pub(crate) fn all_in(v: &[f64], lo: f64, hi: f64) -> bool {
-    let inside = |x: f64| (x > lo) & (x <= hi);
     let mut ok = [1.0f64; 4];
     let chunks = v.chunks_exact(4);
-    let tail = chunks.remainder().iter().all(|x| inside(*x));
+    let tail = chunks.remainder().iter().all(|x| inside(*x, lo, hi));
     for c in chunks {
         for l in 0..4 {
-            ok[l] = if inside(c[l]) { ok[l] } else { 0.0 };
+            ok[l] = if inside(c[l], lo, hi) { ok[l] } else { 0.0 };
         }
     }
     tail && ok.iter().all(|o| *o == 1.0)
+}
+
+/// Whether lo < x <= hi (false for NaN): [`all_in`]'s test of one value.
+#[inline(always)]
+pub(crate) fn inside(x: f64, lo: f64, hi: f64) -> bool {
+    (x > lo) & (x <= hi)
 }
 
 /// Whether every value is finite ([`all_in`]).

@@ -63,7 +63,7 @@ impl BridgingChanges {
         // elliptic-sand-dynamic run). Bits differ where values are equal only for -0 / +0, which
         // the per-face test below skips.
         const L: usize = 64;
-        let mut last = 0usize;
+        let mut count = 0u64;
         let chunks = b.chunks(L).zip(self.prev.chunks_mut(L)).enumerate();
         for (c, (new, old)) in chunks {
             let bits = new
@@ -85,10 +85,10 @@ impl BridgingChanges {
                 }
                 self.dir[k] = d;
                 *o = *n;
-                last += 1;
+                count += 1;
             }
         }
-        self.changes += last as u64;
+        self.changes += count;
     }
 
     /// The totals and the per-face extremes.
