@@ -269,7 +269,7 @@ fn write_map(sim: &Simulation<'_>, summary: &Summary, path: &Path) -> Result<()>
     };
     let map = plot::FieldMap {
         title: format!(
-            "{status}{}: C at t = {:.1} min, dp = {:.2} ({:.3e} Pa)",
+            "{status}{}: C at t = {:.1} min;  Δp = {:.2} (dimensionless) = {:.4e} Pa",
             if sim.scene.name.is_empty() {
                 "scene"
             } else {
@@ -285,7 +285,7 @@ fn write_map(sim: &Simulation<'_>, summary: &Summary, path: &Path) -> Result<()>
         lx: sc.length,
         ly: sc.height,
         range: (0.0, sim.scene.particles.max_concentration),
-        label: "C".into(),
+        label: "C, particle volume fraction [-]".into(),
     };
     plot::write_field_map(&map, path)
 }
@@ -476,6 +476,18 @@ pub fn run_scene_from(scene: &Scene, opts: &RunOptions, resume: Option<Resume>) 
         csv = r.csv;
         snapshots = r.checkpoint.snapshots;
         wall_before = r.checkpoint.wall_time_s;
+    }
+    // A series starts with the initial state: clean fluid, and the pressure of its first
+    // solve (on a copy of the set-up, so the run itself, its guesses included, is unchanged).
+    if scene.output.vtk_every > 0
+        && sim.state.step == 0
+        && let Some(d) = &dir
+    {
+        let mut first = Simulation::new(scene)?;
+        first.solve_pressure()?;
+        let name = format!("fields_{:07}.vti", 0);
+        vtk::write_vti(&first, &d.work().join(&name))?;
+        snapshots.push((0.0, name));
     }
     let bar = opts.progress.then(|| {
         let b = ProgressBar::new(1000);

@@ -26,19 +26,30 @@ fn plot_err(path: &Path, e: impl std::fmt::Display) -> Error {
     Error::io(path, std::io::Error::other(e.to_string()))
 }
 
-/// The "jet" colour map on [0, 1].
-pub fn jet(t: f64) -> RGBColor {
+/// The viridis colour map on [0, 1] (van der Walt and Smith, matplotlib 2.0): perceptually
+/// uniform, and readable in greyscale and by colour-blind readers. Linear interpolation between
+/// matplotlib's values at t = 0, 1/8, ..., 1.
+pub fn viridis(t: f64) -> RGBColor {
+    const STOPS: [[f64; 3]; 9] = [
+        [68.0, 1.0, 84.0],
+        [71.0, 44.0, 122.0],
+        [59.0, 81.0, 139.0],
+        [44.0, 113.0, 142.0],
+        [33.0, 144.0, 141.0],
+        [39.0, 173.0, 129.0],
+        [92.0, 200.0, 99.0],
+        [170.0, 220.0, 50.0],
+        [253.0, 231.0, 37.0],
+    ];
     let t = if t.is_finite() {
         t.clamp(0.0, 1.0)
     } else {
         0.0
     };
-    let f = |x: f64| (1.5 - (4.0 * t - x).abs()).clamp(0.0, 1.0);
-    RGBColor(
-        (255.0 * f(3.0)) as u8,
-        (255.0 * f(2.0)) as u8,
-        (255.0 * f(1.0)) as u8,
-    )
+    let k = ((t * 8.0).floor() as usize).min(7);
+    let f = t * 8.0 - k as f64;
+    let mix = |c: usize| (STOPS[k][c] + f * (STOPS[k + 1][c] - STOPS[k][c])).round() as u8;
+    RGBColor(mix(0), mix(1), mix(2))
 }
 
 /// A cell field on an nx x ny grid covering [0, lx] x [0, ly] (metres), as a map with a colour bar
@@ -97,7 +108,7 @@ pub fn write_field_map(map: &FieldMap<'_>, path: &Path) -> Result<()> {
             .draw_series((0..map.ny).flat_map(|j| {
                 (0..map.nx).map(move |i| {
                     let v = map.values[j * map.nx + i];
-                    let c = jet((v - lo) / span);
+                    let c = viridis((v - lo) / span);
                     Rectangle::new(
                         [
                             (i as f64 * dx, j as f64 * dy),
@@ -131,7 +142,7 @@ pub fn write_field_map(map: &FieldMap<'_>, path: &Path) -> Result<()> {
             );
             Rectangle::new(
                 [(0.0, a), (1.0, b)],
-                jet((k as f64 + 0.5) / nb as f64).filled(),
+                viridis((k as f64 + 0.5) / nb as f64).filled(),
             )
         }))
         .map_err(|e| plot_err(path, e))?;
@@ -146,6 +157,8 @@ pub struct Series {
     pub name: String,
     /// Points (x, y).
     pub points: Vec<(f64, f64)>,
+    /// A label beside each point (its setting, say), or none.
+    pub labels: Vec<String>,
 }
 
 /// Ticks of a log axis over [a, b] (0 < a < b): 1, 2 and 5 times the powers of ten inside, or
@@ -252,7 +265,19 @@ pub fn write_line_plot(
                             PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
                         });
                     chart
-                        .draw_series(pts.into_iter().map(|p| Circle::new(p, 4, color.filled())))
+                        .draw_series(pts.iter().map(|&p| Circle::new(p, 4, color.filled())))
+                        .map_err(|e| plot_err(path, e))?;
+                    chart
+                        .draw_series(
+                            s.points
+                                .iter()
+                                .zip(&s.labels)
+                                .filter(|((x, y), _)| x.is_finite() && y.is_finite())
+                                .map(|(&p, l)| {
+                                    EmptyElement::at(p)
+                                        + Text::new(l.clone(), (7, -14), ("sans-serif", 13))
+                                }),
+                        )
                         .map_err(|e| plot_err(path, e))?;
                 }
                 chart

@@ -256,7 +256,7 @@ pub fn run(
     let mut csv = String::from(
         "setting,wall_s,steps,pressure_solves,dp,mass_error,dp_error,c_l1_error,b_reversals,b_max_face_reversals\n",
     );
-    let mut pts = Vec::new();
+    let (mut pts, mut labels) = (Vec::new(), Vec::new());
     for l in &results {
         let err = (l.dp - dp_ref).abs();
         let l1 = if l.grid == reference.grid {
@@ -283,6 +283,7 @@ pub fn run(
         );
         if err > 0.0 {
             pts.push((l.wall_s, err));
+            labels.push(l.setting.clone());
         }
     }
     if let (Some(p), Some(e)) = (order, extrapolated) {
@@ -311,10 +312,11 @@ pub fn run(
             scene.name, vary
         ),
         "wall time [s]",
-        "|dp - reference|",
+        "|Δp - reference| (dimensionless)",
         &[plot::Series {
             name: format!("{vary:?}"),
             points: pts,
+            labels,
         }],
         (true, true),
         &out.join(format!("{stem}.png")),
