@@ -31,9 +31,9 @@ pub struct Checkpoint {
     pub state: State,
     /// Its counters and times.
     pub stats: Stats,
-    /// Wall time of the time loop so far [s].
+    /// Wall time of the time loop so far \[s\].
     pub wall_time_s: f64,
-    /// ParaView snapshots written so far (time [s], file name).
+    /// ParaView snapshots written so far (time \[s\], file name).
     pub snapshots: Vec<(f64, String)>,
     /// When the run was first started (UTC).
     pub started_utc: String,

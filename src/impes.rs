@@ -2,9 +2,9 @@
 //! closures it runs.
 //!
 //! Each step: cell mobility from the packing/rheology closures, assembly of the pressure system on
-//! a pattern fixed for the run, a solve through the [`LinearSolver`] trait, face fluxes, bridging
+//! a pattern fixed for the run, a solve through the [`LinearSolver`](crate::linsolve::LinearSolver) trait, face fluxes, bridging
 //! mobility per face, then SSP-RK2 TVD transport of w C with the packing limiter and the CFL step
-//! of [`transport`]. Terms a scene does not turn on (settling, buoyancy with equal densities,
+//! of the transport module. Terms a scene does not turn on (settling, buoyancy with equal densities,
 //! dw/dt of static walls, leak-off, bridging `none`) are not evaluated at all.
 
 use std::time::Instant;
@@ -56,6 +56,49 @@ pub struct StepInfo {
 pub const MAX_STAGES: usize = 16;
 
 /// Observers are told about every step; all methods have no-op defaults.
+/// An observer that records Delta p and stops the run after 10 steps:
+///
+/// ```
+/// use proppant::impes::{Observer, RunEnd, Simulation, StepInfo};
+/// use proppant::scene::Scene;
+///
+/// struct FirstSteps(Vec<f64>);
+///
+/// impl Observer for FirstSteps {
+///     fn on_step(&mut self, _sim: &Simulation<'_>, info: &StepInfo) -> proppant::error::Result<()> {
+///         self.0.push(info.pressure_drop);
+///         Ok(())
+///     }
+///     fn stop(&mut self, sim: &Simulation<'_>) -> bool {
+///         sim.state.step >= 10
+///     }
+/// }
+///
+/// let scene = Scene::from_str_with(
+///     r#"
+///     [channel.width]
+///     type = "linear"
+///     [particles]
+///     density = 1000.0
+///     [injection]
+///     duration = 1800.0
+///     concentration = 0.05
+///     velocity = 0.025
+///     [grid]
+///     nx = 30
+///     ny = 10
+///     "#,
+///     &[],
+///     std::path::Path::new("."),
+/// )?;
+/// let mut sim = Simulation::new(&scene)?;
+/// let mut obs = FirstSteps(Vec::new());
+/// assert!(matches!(sim.run(&mut obs)?, RunEnd::Stopped));
+/// assert_eq!(obs.0.len(), 10);
+/// // Clean fluid in the linear channel: 12 int_0^1 w^-3 dx = 86.67 on a fine mesh.
+/// assert!((obs.0[0] - 86.67).abs() < 1.0);
+/// # Ok::<(), proppant::Error>(())
+/// ```
 pub trait Observer {
     /// After each step.
     fn on_step(&mut self, _sim: &Simulation<'_>, _info: &StepInfo) -> Result<()> {
@@ -215,9 +258,9 @@ impl<'s> Simulation<'s> {
             .fold(0.0, |a, q| a.max(q.abs()))
     }
 
-    /// The transport time step allowed by the bound in [`transport`], times the Courant number,
+    /// The transport time step allowed by the bound of docs/model.md "Time step", times the Courant number,
     /// for a step of `numerics.stages` stages that injects `c_in` (the bound is needed only
-    /// where a stage can find particles: [`transport::bound_reach`]).
+    /// where a stage can find particles).
     pub fn stable_dt(&mut self, c_in: f64) -> f64 {
         let g = &self.grid;
         transport::bound_reach(

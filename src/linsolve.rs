@@ -1,8 +1,8 @@
 //! Linear solvers of the pressure equation, in PETSc's shape: a serialisable spec chosen by name
 //! builds a solver for the grid's five-point pattern once (symbolic analysis, hierarchy); the
 //! built solver takes each step's values in [`LinearSolver::setup`] and solves with a warm start.
-//! Direct solvers are in [`direct`]; Krylov methods (KSP) and preconditioners (PC) are separate
-//! choices in separate folders, [`ksp`] and [`pc`]. A solver is given the matrix as a
+//! Direct solvers are in `linsolve/direct.rs`; Krylov methods (KSP) and preconditioners (PC) are
+//! separate choices in separate folders, `linsolve/ksp` and [`pc`]. A solver is given the matrix as a
 //! [`SystemMatrix`]: its five-point form on the grid, and its compressed rows on request. A
 //! preconditioner that holds a cheaper copy of the matrix (multigrid's finest level) offers it as
 //! the Krylov method's [`Operator`].
@@ -24,6 +24,28 @@ pub use pc::{Ic0, Jacobi, LaggedCholesky, Multigrid, NoPreconditioner, Precision
 
 /// A linear operator y = A x (PETSc's Mat): the compressed rows, or a preconditioner's own
 /// five-point copy of them.
+/// ```
+/// use proppant::linsolve::Operator;
+///
+/// /// A diagonal matrix.
+/// struct Diagonal(Vec<f64>);
+///
+/// impl Operator for Diagonal {
+///     fn apply(&self, x: &[f64], y: &mut [f64]) {
+///         for ((y, x), d) in y.iter_mut().zip(x).zip(&self.0) {
+///             *y = d * x;
+///         }
+///     }
+///     fn inf_norm(&self) -> f64 {
+///         self.0.iter().fold(0.0, |m, d| m.max(d.abs()))
+///     }
+/// }
+///
+/// let a = Diagonal(vec![2.0, -3.0]);
+/// let mut y = [0.0; 2];
+/// assert_eq!(a.apply_dot(&[1.0, 1.0], &mut y), -1.0); // x . A x
+/// assert_eq!((y, a.inf_norm()), ([2.0, -3.0], 3.0));
+/// ```
 pub trait Operator {
     /// y = A x.
     fn apply(&self, x: &[f64], y: &mut [f64]);
@@ -66,6 +88,7 @@ pub struct SolveStats {
 }
 
 /// A solver built for one grid's five-point pattern.
+/// Built by a [`LinearSolverSpec`], which has the example.
 pub trait LinearSolver: Send {
     /// Takes the matrix values of this step (same pattern as at build time).
     fn setup(&mut self, a: &mut SystemMatrix<'_>) -> Result<(), String>;
@@ -80,6 +103,103 @@ pub trait LinearSolver: Send {
 }
 
 /// Serialisable solver choice (`[linear_solver] type = "..."`).
+/// A solver of your own: damped Jacobi iteration x += omega D^-1 (b - A x) to a relative
+/// residual, built once for the pattern, set up with each step's values, and solved from the
+/// initial guess it is given:
+///
+/// ```
+/// use proppant::linsolve::{
+///     Converged, FivePointMatrix, LinearSolver, LinearSolverSpec, SolveStats, SystemMatrix,
+/// };
+///
+/// /// Damped Jacobi iteration (slow; an example, not a solver to use).
+/// #[proppant::params]
+/// #[derive(Debug, Clone)]
+/// pub struct DampedJacobi {
+///     /// Relative residual tolerance.
+///     #[param(default = 1e-8, unit = "-", above = 0.0, below = 1.0)]
+///     pub rtol: f64,
+///     /// omega: damping.
+///     #[param(default = 0.8, unit = "-", above = 0.0, max = 1.0)]
+///     pub omega: f64,
+/// }
+///
+/// struct Built {
+///     spec: DampedJacobi,
+///     inv_diag: Vec<f64>,
+/// }
+///
+/// impl LinearSolver for Built {
+///     fn setup(&mut self, a: &mut SystemMatrix<'_>) -> Result<(), String> {
+///         let a = a.csr();
+///         self.inv_diag = (0..a.n).map(|i| 1.0 / a.vals[a.diag[i]]).collect();
+///         Ok(())
+///     }
+///     fn solve(
+///         &mut self,
+///         a: &mut SystemMatrix<'_>,
+///         b: &[f64],
+///         x: &mut [f64],
+///     ) -> Result<SolveStats, String> {
+///         let a = a.csr();
+///         let mut r = vec![0.0; a.n];
+///         for it in 0..100_000 {
+///             a.spmv(x, &mut r);
+///             for (r, b) in r.iter_mut().zip(b) {
+///                 *r = b - *r;
+///             }
+///             let rel = r.iter().map(|v| v * v).sum::<f64>().sqrt()
+///                 / b.iter().map(|v| v * v).sum::<f64>().sqrt();
+///             if rel <= self.spec.rtol {
+///                 return Ok(SolveStats {
+///                     iterations: it,
+///                     relative_residual: rel,
+///                     setup_s: 0.0,
+///                     solve_s: 0.0,
+///                     reason: Converged::RelativeTolerance,
+///                 });
+///             }
+///             for ((x, r), d) in x.iter_mut().zip(&r).zip(&self.inv_diag) {
+///                 *x += self.spec.omega * d * r;
+///             }
+///         }
+///         Err("damped Jacobi did not converge".into())
+///     }
+/// }
+///
+/// #[proppant::closure(tag = "doc_damped_jacobi")]
+/// impl LinearSolverSpec for DampedJacobi {
+///     fn label(&self) -> String {
+///         "damped_jacobi".into()
+///     }
+///     fn build(&self, a: &mut SystemMatrix<'_>) -> Result<Box<dyn LinearSolver>, String> {
+///         Ok(Box::new(Built { spec: self.clone(), inv_diag: vec![0.0; a.n()] }))
+///     }
+///     fn is_iterative(&self) -> bool {
+///         true
+///     }
+/// }
+///
+/// // A 4 x 3 grid: unit transmissibilities on the interior faces and the outlet (its
+/// // Dirichlet term), zero on the inlet and the walls.
+/// let (nx, ny) = (4, 3);
+/// let mut tx = vec![1.0; (nx + 1) * ny];
+/// let mut ty = vec![1.0; nx * (ny + 1)];
+/// for j in 0..ny {
+///     tx[j * (nx + 1)] = 0.0;
+/// }
+/// for i in 0..nx {
+///     ty[i] = 0.0;
+///     ty[nx * ny + i] = 0.0;
+/// }
+/// let mut a = FivePointMatrix::new(nx, ny, tx, ty);
+/// let b = vec![1.0; nx * ny];
+/// let mut x = vec![0.0; nx * ny];
+/// let mut solver = DampedJacobi::default().build(&mut a.view()).unwrap();
+/// solver.setup(&mut a.view()).unwrap();
+/// let stats = solver.solve(&mut a.view(), &b, &mut x).unwrap();
+/// assert!(a.csr().relative_residual(&b, &x) <= 1e-8 && stats.iterations > 0);
+/// ```
 #[typetag::serde(tag = "type")]
 pub trait LinearSolverSpec: Send + Sync + std::fmt::Debug {
     /// A short label with the preconditioner, e.g. `cg+ic0`.
@@ -97,6 +217,7 @@ pub trait LinearSolverSpec: Send + Sync + std::fmt::Debug {
 }
 
 /// A preconditioner built for one pattern (PETSc's PC).
+/// Built by a [`PreconditionerSpec`], which has the example.
 pub trait Preconditioner: Send {
     /// Takes new matrix values.
     fn setup(&mut self, a: &mut SystemMatrix<'_>) -> Result<(), String>;
@@ -126,6 +247,64 @@ impl crate::registry::ClosureKind for dyn PreconditionerSpec {
 }
 
 /// Serialisable preconditioner choice (`[linear_solver.preconditioner] type = "..."`).
+/// A preconditioner of your own (the diagonal of A, as `jacobi` does), used by the registered
+/// CG:
+///
+/// ```
+/// use proppant::linsolve::{
+///     Cg, FivePointMatrix, LinearSolverSpec, Preconditioner, PreconditionerSpec, SystemMatrix,
+/// };
+///
+/// /// z = r / diag(A).
+/// #[proppant::params]
+/// #[derive(Debug, Clone)]
+/// pub struct Diagonal {}
+///
+/// struct Built(Vec<f64>);
+///
+/// impl Preconditioner for Built {
+///     fn setup(&mut self, a: &mut SystemMatrix<'_>) -> Result<(), String> {
+///         let a = a.csr();
+///         self.0 = (0..a.n).map(|i| 1.0 / a.vals[a.diag[i]]).collect();
+///         Ok(())
+///     }
+///     fn apply(&mut self, r: &[f64], z: &mut [f64]) {
+///         for ((z, r), d) in z.iter_mut().zip(r).zip(&self.0) {
+///             *z = r * d;
+///         }
+///     }
+/// }
+///
+/// #[proppant::closure(tag = "doc_diagonal")]
+/// impl PreconditionerSpec for Diagonal {
+///     fn label(&self) -> String {
+///         "diagonal".into()
+///     }
+///     fn build(&self, a: &mut SystemMatrix<'_>) -> Result<Box<dyn Preconditioner>, String> {
+///         Ok(Box::new(Built(vec![0.0; a.n()])))
+///     }
+/// }
+///
+/// // A 6 x 4 grid, transmissibilities as in the example of `LinearSolverSpec`.
+/// let (nx, ny) = (6, 4);
+/// let mut tx = vec![1.0; (nx + 1) * ny];
+/// let mut ty = vec![1.0; nx * (ny + 1)];
+/// for j in 0..ny {
+///     tx[j * (nx + 1)] = 0.0;
+/// }
+/// for i in 0..nx {
+///     ty[i] = 0.0;
+///     ty[nx * ny + i] = 0.0;
+/// }
+/// let mut a = FivePointMatrix::new(nx, ny, tx, ty);
+/// let cg = Cg { preconditioner: Box::new(Diagonal {}), ..Cg::default() };
+/// let mut solver = cg.build(&mut a.view()).unwrap();
+/// solver.setup(&mut a.view()).unwrap();
+/// let (b, mut x) = (vec![1.0; nx * ny], vec![0.0; nx * ny]);
+/// let stats = solver.solve(&mut a.view(), &b, &mut x).unwrap();
+/// assert!(stats.relative_residual <= cg.rtol);
+/// assert_eq!(cg.label(), "cg+diagonal");
+/// ```
 #[typetag::serde(tag = "type")]
 pub trait PreconditionerSpec: Send + Sync + std::fmt::Debug {
     /// Short name.

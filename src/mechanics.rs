@@ -43,19 +43,19 @@ pub struct BridgeParams {
     pub alpha: f64,
     /// alpha_w: particle-wall friction coefficient [-].
     pub alpha_w: f64,
-    /// G: shear modulus of the particles [Pa].
+    /// G: shear modulus of the particles \[Pa\].
     pub shear_modulus: f64,
     /// nu: Poisson's ratio [-].
     pub poisson: f64,
-    /// R: particle radius [m].
+    /// R: particle radius \[m\].
     pub radius: f64,
-    /// sigma_fr: crushing stress [Pa].
+    /// sigma_fr: crushing stress \[Pa\].
     pub crushing_stress: f64,
     /// mu: viscosity of the Stokes drag V = P / (6 pi mu R) [Pa s].
     pub viscosity: f64,
     /// Loose or close packing.
     pub packing: PackingType,
-    /// beta: orientation angle of the close packing [rad].
+    /// beta: orientation angle of the close packing \[rad\].
     pub beta: f64,
     /// Paper or consistent equations.
     pub mode: Mode,
@@ -108,7 +108,7 @@ impl BridgeParams {
         }
     }
 
-    /// Force scale: P = F * 16 G R^2 / (3 (1 - nu)) [N].
+    /// Force scale: P = F * 16 G R^2 / (3 (1 - nu)) \[N\].
     pub fn force_scale(&self) -> f64 {
         16.0 * self.shear_modulus * self.radius * self.radius / (3.0 * (1.0 - self.poisson))
     }
@@ -320,7 +320,7 @@ pub fn c_fl(b_fl: f64) -> f64 {
 /// Upper limits of a bridge at one aperture.
 #[derive(Debug, Clone, Copy)]
 pub struct Limits {
-    /// Push-through angle [rad].
+    /// Push-through angle \[rad\].
     pub theta_cr: f64,
     /// Nondimensional push-through load.
     pub f_cr: f64,

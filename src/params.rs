@@ -84,6 +84,14 @@ pub struct ParamInfo {
 }
 
 /// A struct whose fields are declared parameters (implemented by `#[proppant::params]`).
+/// ```
+/// use proppant::params::Params;
+/// use proppant::scene::Fluid;
+///
+/// let mu = &Fluid::PARAMS[0];
+/// assert_eq!((mu.name, mu.unit, mu.expected()), ("viscosity", "Pa s", "a number > 0".to_string()));
+/// assert_eq!(Fluid::default().density, 1000.0);
+/// ```
 pub trait Params {
     /// The parameters, in declaration order.
     const PARAMS: &'static [ParamInfo];
@@ -95,6 +103,12 @@ pub trait Params {
 /// The [`ParamType`] of a field type. Implemented for the number, text and path types, arrays,
 /// options (the inner type; the key may be absent), `#[params]` structs (a table), closures
 /// (`Box<dyn Trait>`) and the enums declared with [`choice!`](crate::choice).
+/// ```
+/// use proppant::params::{ParamType, ParamValue, describe};
+///
+/// assert_eq!(describe(f64::param_type()), "a number");
+/// assert!(matches!(<Vec<usize>>::param_type(), ParamType::Array(_)));
+/// ```
 pub trait ParamValue {
     /// The kind of value.
     fn param_type() -> ParamType;

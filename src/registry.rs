@@ -96,6 +96,13 @@ impl Kind {
 
 /// The registry kind of a closure trait object (`dyn BridgingCriterion` -> [`Kind::Bridging`]),
 /// so that `#[closure]` finds an implementation's kind from the trait it implements.
+/// ```
+/// use proppant::closures::rheology::Rheology;
+/// use proppant::registry::{ClosureKind, Kind};
+///
+/// assert_eq!(<dyn Rheology as ClosureKind>::KIND, Kind::Rheology);
+/// assert_eq!(Kind::Rheology.scene_key(), "rheology");
+/// ```
 pub trait ClosureKind {
     /// The kind.
     const KIND: Kind;

@@ -52,7 +52,7 @@ pub struct RunOptions {
     pub bars: Option<MultiProgress>,
     /// Write a checkpoint (and the outputs so far, marked interrupted) this often.
     pub checkpoint_every: Option<Every>,
-    /// Stop at the first step that ends at or after this simulated time [s], with a checkpoint.
+    /// Stop at the first step that ends at or after this simulated time \[s\], with a checkpoint.
     pub until: Option<f64>,
     /// Refuse to start when the estimated memory exceeds this many bytes (default: the
     /// machine's available memory).
@@ -321,7 +321,7 @@ pub fn memory_estimate(scene: &Scene) -> u64 {
     (fields + solver + 8.0 * 6.0 * n) as u64
 }
 
-/// MemAvailable of /proc/meminfo [bytes], if it can be read.
+/// MemAvailable of /proc/meminfo \[bytes\], if it can be read.
 pub fn available_memory() -> Option<u64> {
     let text = std::fs::read_to_string("/proc/meminfo").ok()?;
     let line = text.lines().find(|l| l.starts_with("MemAvailable:"))?;

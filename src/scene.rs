@@ -236,19 +236,20 @@ pub struct Scene {
     /// Free-form name, used in reports and (sanitised) in file names.
     #[param(default = String::new())]
     pub name: String,
-    /// Geometry.
+    /// The slot: length L along the flow, height H, and the aperture w0 w(x, y, t).
     #[param(required)]
     pub channel: Channel,
-    /// Carrier fluid.
+    /// The carrier fluid (the paper's: water-like, 3 mPa s).
     #[param]
     pub fluid: Fluid,
-    /// Particles.
+    /// The particles: monodisperse spheres.
     #[param(required)]
     pub particles: Particles,
-    /// Injection.
+    /// Injection through the whole inlet edge x = 0: a uniform velocity (or a total flux)
+    /// carrying C = C_in for `duration`, then clean fluid at the same rate.
     #[param(required)]
     pub injection: Injection,
-    /// Mesh.
+    /// The mesh: nx x ny uniform cells over L x H.
     #[param(required)]
     pub grid: GridSpec,
     /// Bridging criterion.
@@ -269,10 +270,10 @@ pub struct Scene {
     /// Solver of the pressure equation.
     #[param(default = Box::new(Cg::default()))]
     pub linear_solver: Box<dyn LinearSolverSpec>,
-    /// Numerical settings.
+    /// Time stepping, transport scheme, scales and the adaptive pressure update.
     #[param]
     pub numerics: Numerics,
-    /// Output settings.
+    /// What a run writes beside summary.json, timeseries.csv and scene.resolved.toml.
     #[param]
     pub output: OutputSpec,
     /// Directory that relative paths in the scene refer to.
@@ -456,7 +457,7 @@ impl Scene {
         toml::to_string(self).map_err(|e| scene_err(format!("cannot serialise the scene: {e}")))
     }
 
-    /// End time of the run [s].
+    /// End time of the run \[s\].
     pub fn end_time(&self) -> f64 {
         self.numerics.end_time.unwrap_or(self.injection.duration)
     }

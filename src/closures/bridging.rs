@@ -18,14 +18,14 @@ pub use velocity_window::VelocityWindow;
 /// Dimensional state of the faces a criterion is evaluated on.
 #[derive(Debug, Clone, Copy)]
 pub struct FaceState<'a> {
-    /// Local aperture w* at each face [m].
+    /// Local aperture w* at each face \[m\].
     pub width: &'a [f64],
     /// Particle volume fraction upstream of each face [-] (zeros for a criterion whose
     /// [`Dependence::Flow`] leaves it out).
     pub concentration: &'a [f64],
     /// Fluid speed normal to each face, |v| [m/s] (zeros likewise).
     pub speed: &'a [f64],
-    /// Particle diameter d [m].
+    /// Particle diameter d \[m\].
     pub diameter: f64,
 }
 
@@ -61,6 +61,46 @@ impl Reads {
 }
 
 /// Bridging criterion: which faces arrest particles.
+///
+/// A criterion in a crate of its own: declare its parameters, implement the trait under a tag
+/// (the `type` a scene names), and evaluate it on faces:
+///
+/// ```
+/// use proppant::closures::bridging::{BridgingCriterion, Dependence, FaceState};
+///
+/// /// B = 1 if w* > b d (the kinematic criterion under another tag).
+/// #[proppant::params]
+/// #[derive(Debug, Clone)]
+/// pub struct Gap {
+///     /// b: critical aperture over particle diameter.
+///     #[param(default = 3.0, unit = "-", above = 1.0)]
+///     pub factor: f64,
+/// }
+///
+/// #[proppant::closure(tag = "doc_gap")]
+/// impl BridgingCriterion for Gap {
+///     fn particle_mobility(&self, faces: &FaceState<'_>, out: &mut [f64]) {
+///         for (b, &w) in out.iter_mut().zip(faces.width) {
+///             *b = if w > self.factor * faces.diameter { 1.0 } else { 0.0 };
+///         }
+///     }
+///     // Reads the aperture only: evaluated once for a static channel.
+///     fn dependence(&self) -> Dependence {
+///         Dependence::Width
+///     }
+/// }
+///
+/// let none = [0.0; 3];
+/// let faces = FaceState {
+///     width: &[2e-3, 3e-3, 4e-3], // w* [m]
+///     concentration: &none,
+///     speed: &none,
+///     diameter: 1e-3, // d [m]
+/// };
+/// let mut b = [0.0; 3];
+/// Gap::default().particle_mobility(&faces, &mut b);
+/// assert_eq!(b, [0.0, 0.0, 1.0]);
+/// ```
 #[typetag::serde(tag = "type")]
 pub trait BridgingCriterion: Send + Sync + std::fmt::Debug {
     /// Writes the particle mobility B (1 moves, 0 arrested) of every face. Must not allocate.
@@ -74,7 +114,7 @@ pub trait BridgingCriterion: Send + Sync + std::fmt::Debug {
     fn prepare(&mut self) -> Result<(), ParamError> {
         Ok(())
     }
-    /// Precomputes what depends on the particle diameter d [m] (called once per run, after
+    /// Precomputes what depends on the particle diameter d \[m\] (called once per run, after
     /// `prepare`).
     fn needs_diameter(&mut self, _d: f64) -> Result<(), ParamError> {
         Ok(())

@@ -16,17 +16,17 @@ use crate::linsolve::{CsrMatrix, LinearSolver};
 /// Scales and dimensionless groups of a scene (docs/model.md "Scales").
 #[derive(Debug, Clone, Serialize)]
 pub struct Scales {
-    /// L [m].
+    /// L \[m\].
     pub length: f64,
-    /// H [m].
+    /// H \[m\].
     pub height: f64,
-    /// w0 [m].
+    /// w0 \[m\].
     pub width_scale: f64,
     /// U [m/s].
     pub velocity: f64,
-    /// L / U [s].
+    /// L / U \[s\].
     pub time: f64,
-    /// mu U L / w0^2 [Pa].
+    /// mu U L / w0^2 \[Pa\].
     pub pressure: f64,
     /// Bu = rho g w0^2 / (mu U).
     pub buoyancy_number: f64,
@@ -62,7 +62,7 @@ impl MassBalance {
     }
 }
 
-/// Wall time per phase [s].
+/// Wall time per phase \[s\].
 #[derive(Debug, Clone, Copy, Default, Serialize, Deserialize)]
 pub struct PhaseTimes {
     /// Closures (mobility, density) and matrix assembly.
@@ -112,7 +112,7 @@ pub struct State {
     pub(crate) last_iterations: usize,
     /// The last step (the leak-off rate is evaluated over the next one).
     pub(crate) dt_last: f64,
-    /// Time each cell was first exposed to fluid [s] (leak-off only).
+    /// Time each cell was first exposed to fluid \[s\] (leak-off only).
     pub(crate) exposure: Vec<f64>,
     /// Mass balance.
     pub mass: MassBalance,
@@ -148,7 +148,7 @@ pub struct ChannelFields {
     pub wy: Vec<f64>,
     /// Particle capacity w C_max per cell.
     pub(crate) cap: Vec<f64>,
-    /// Dimensional face apertures [m] for the bridging criterion (x faces then y faces; empty
+    /// Dimensional face apertures \[m\] for the bridging criterion (x faces then y faces; empty
     /// when the criterion reads no aperture).
     pub(crate) face_w: Vec<f64>,
     /// Inlet face flux per row.

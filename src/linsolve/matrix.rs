@@ -106,8 +106,8 @@ impl CsrMatrix {
 /// A five-point matrix on an nx x ny grid (cells x fastest) given by its face
 /// transmissibilities, the form the pressure assembly computes: `tx` on the x-faces
 /// ((nx + 1) per row, `Grid::xface` order), `ty` on the y-faces (nx per row, ny + 1 rows,
-/// `Grid::yface` order). Row k = j nx + i holds -ty[south] at k - nx, -tx[west] at k - 1, the
-/// sum ts + tw + te + tn (in that order) at k, -tx[east] at k + 1 and -ty[north] at k + nx; a
+/// `Grid::yface` order). Row k = j nx + i holds `-ty[south]` at k - nx, `-tx[west]` at k - 1, the
+/// sum ts + tw + te + tn (in that order) at k, `-tx[east]` at k + 1 and `-ty[north]` at k + nx; a
 /// neighbour outside the grid has no entry, and its face's value (the outlet's Dirichlet
 /// half-cell term, 0 on the inlet and the walls) enters the diagonal only. Symmetric by
 /// construction.

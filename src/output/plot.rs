@@ -63,9 +63,9 @@ pub struct FieldMap<'a> {
     pub nx: usize,
     /// Cells along y.
     pub ny: usize,
-    /// Physical extent along x [m].
+    /// Physical extent along x \[m\].
     pub lx: f64,
-    /// Physical extent along y [m].
+    /// Physical extent along y \[m\].
     pub ly: f64,
     /// Colour bar range.
     pub range: (f64, f64),

@@ -114,9 +114,9 @@ pub struct Summary {
     pub mass_balance: MassBlock,
     /// Time steps.
     pub steps: usize,
-    /// Wall time of the time loop [s].
+    /// Wall time of the time loop \[s\].
     pub wall_time_s: f64,
-    /// Wall time per phase [s].
+    /// Wall time per phase \[s\].
     pub time_per_phase_s: PhaseTimes,
     /// The pressure solver.
     pub linear_solver: SolverBlock,
@@ -134,7 +134,7 @@ pub struct Summary {
     pub limited_fluxes: usize,
     /// Mesh.
     pub grid: [usize; 2],
-    /// Simulated time [s].
+    /// Simulated time \[s\].
     pub end_time_s: f64,
     /// Scales and dimensionless groups.
     pub scales: Scales,
@@ -158,7 +158,7 @@ pub struct CompanionDelta {
     pub pressure_drop: f64,
     /// The same relative to dp.
     pub relative: f64,
-    /// Wall time of the companion run [s].
+    /// Wall time of the companion run \[s\].
     pub wall_time_s: f64,
 }
 
@@ -204,7 +204,7 @@ pub struct ErrorEstimate {
     pub pressure_drop: f64,
     /// The same relative to dp.
     pub relative: f64,
-    /// Wall time of the companion run [s].
+    /// Wall time of the companion run \[s\].
     pub wall_time_s: f64,
 }
 

@@ -92,7 +92,7 @@ fn arrays(sim: &Simulation<'_>) -> Vec<Array> {
 }
 
 /// Writes the current state's cell fields to `path` (atomically). Coordinates are in metres;
-/// the field data holds the time [s] and the scales that turn the dimensionless arrays into SI.
+/// the field data holds the time \[s\] and the scales that turn the dimensionless arrays into SI.
 pub fn write_vti(sim: &Simulation<'_>, path: &Path) -> Result<()> {
     let g = &sim.grid;
     let (nx, ny) = (g.nx, g.ny);
@@ -152,7 +152,7 @@ pub fn write_vti(sim: &Simulation<'_>, path: &Path) -> Result<()> {
     write_atomic(path, &bytes)
 }
 
-/// A `.pvd` collection of (time [s], file name) pairs.
+/// A `.pvd` collection of (time \[s\], file name) pairs.
 pub fn write_pvd(entries: &[(f64, String)], path: &Path) -> Result<()> {
     let mut s = String::from(
         "<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"1.0\">\n<Collection>\n",

@@ -36,6 +36,19 @@ enum Command {
         /// Print JSON.
         #[arg(long)]
         json: bool,
+        /// Print Markdown (docs/closures.md; every kind).
+        #[arg(long, conflicts_with_all = ["json", "kind"])]
+        markdown: bool,
+    },
+    /// Regenerate the generated parts of the documentation (docs/closures.md, the scene keys and
+    /// the command line in docs/guide.md) from the registry and the declarations.
+    Docs {
+        /// The documentation folder.
+        #[arg(default_value = "docs")]
+        dir: PathBuf,
+        /// Write nothing; fail (exit code 2) naming each file that is out of date.
+        #[arg(long)]
+        check: bool,
     },
     /// Validate a scene and print it fully resolved (every default filled in).
     Check {
@@ -104,7 +117,7 @@ enum Command {
     Solvers {
         /// Scene file.
         scene: PathBuf,
-        /// Simulated times [s] at which to capture (default: start and end).
+        /// Simulated times in seconds at which to capture (default: start and end).
         #[arg(long = "at", value_name = "SECONDS")]
         at: Vec<f64>,
         /// Override a scene value.
@@ -189,7 +202,7 @@ struct Stops {
     /// simulated seconds (`600`, `600s`) or steps (`500steps`).
     #[arg(long, value_name = "EVERY", value_parser = parse_every)]
     checkpoint_every: Option<Every>,
-    /// Stop at the first step ending at or after this simulated time [s], with a checkpoint
+    /// Stop at the first step ending at or after this simulated time (seconds), with a checkpoint
     /// (exit code 130).
     #[arg(long, value_name = "SECONDS")]
     until: Option<f64>,
@@ -381,7 +394,9 @@ fn run_report(name: &str, s: &proppant::output::summary::Summary, out: &std::pat
 
 fn dispatch(cli: Cli) -> anyhow::Result<String> {
     match cli.command {
-        Some(Command::List { kind, json }) => list(kind.as_deref(), json),
+        Some(Command::List { markdown: true, .. }) => Ok(crate::docs::closures_markdown()),
+        Some(Command::List { kind, json, .. }) => list(kind.as_deref(), json),
+        Some(Command::Docs { dir, check }) => crate::docs::run(&dir, check),
         Some(Command::Check { scene, sets }) => {
             let sc = load_scene(&scene, &sets)?;
             Ok(format!(

@@ -59,7 +59,7 @@ pub struct Table1Row {
     pub channel: String,
     /// `neutral` or `sand`.
     pub particles: String,
-    /// Injection time [min].
+    /// Injection time \[min\].
     pub injection_min: f64,
     /// Delta p with the standard criterion.
     pub standard: f64,
@@ -87,11 +87,11 @@ pub struct PaperResult {
     pub pressure_drop: f64,
     /// Steps.
     pub steps: usize,
-    /// Wall time [s].
+    /// Wall time \[s\].
     pub wall_s: f64,
     /// Relative mass-balance error.
     pub mass_error: f64,
-    /// Time per phase [s].
+    /// Time per phase \[s\].
     pub phases: proppant::impes::PhaseTimes,
     /// How often the bridging mobility changed and reversed (chattering, `summary.json`).
     pub bridging_changes: proppant::impes::ChangeReport,

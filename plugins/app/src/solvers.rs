@@ -14,7 +14,7 @@ use proppant::scene::Scene;
 
 /// One captured system.
 pub struct Captured {
-    /// Simulated time [s].
+    /// Simulated time \[s\].
     pub time_s: f64,
     /// Matrix.
     pub a: FivePointMatrix,
@@ -24,7 +24,7 @@ pub struct Captured {
     pub x0: Vec<f64>,
 }
 
-/// Runs `scene` and captures the pressure systems at `times` [s] (the first step at or after
+/// Runs `scene` and captures the pressure systems at `times` \[s\] (the first step at or after
 /// each time).
 pub fn capture(scene: &Scene, times: &[f64]) -> Result<Vec<Captured>> {
     let mut sim = Simulation::new(scene)?;

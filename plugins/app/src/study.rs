@@ -36,7 +36,7 @@ pub enum Vary {
 pub struct Level {
     /// The setting, as text.
     pub setting: String,
-    /// Wall time [s].
+    /// Wall time \[s\].
     pub wall_s: f64,
     /// Steps.
     pub steps: usize,

@@ -51,7 +51,8 @@ pub fn closure(attr: TokenStream, item: TokenStream) -> TokenStream {
     }
 }
 
-/// The text of the doc comments in `attrs`, lines joined by spaces, paragraphs by blank lines.
+/// The text of the doc comments in `attrs`, lines joined by spaces, paragraphs by blank lines,
+/// with rustdoc's escaped brackets (`\[s\]`, a unit) as plain brackets.
 fn doc_text(attrs: &[Attribute]) -> String {
     let mut lines = Vec::new();
     for a in attrs {
@@ -63,7 +64,7 @@ fn doc_text(attrs: &[Attribute]) -> String {
                 lit: Lit::Str(s), ..
             }) = &nv.value
         {
-            lines.push(s.value().trim().to_string());
+            lines.push(s.value().trim().replace("\\[", "[").replace("\\]", "]"));
         }
     }
     let mut out = String::new();

@@ -3,11 +3,11 @@
 
 use proppant::closures::rheology::Rheology;
 
-/// Mooney (1951): mu_m / mu = exp([eta] C / (1 - C / C_max)), +inf at C_max.
+/// Mooney (1951): mu_m / mu = exp(\[eta\] C / (1 - C / C_max)), +inf at C_max.
 #[proppant::params]
 #[derive(Debug, Clone)]
 pub struct Mooney {
-    /// [eta]: intrinsic viscosity; 2.5 for spheres (Einstein).
+    /// \[eta\]: intrinsic viscosity; 2.5 for spheres (Einstein).
     #[param(default = 2.5, unit = "-", above = 0.0)]
     pub intrinsic_viscosity: f64,
 }
@@ -41,7 +41,7 @@ mod tests {
         assert!(out[2].is_infinite());
     }
 
-    /// The declared range rejects a negative [eta] in a scene, naming the key.
+    /// The declared range rejects a negative \[eta\] in a scene, naming the key.
     #[test]
     fn negative_intrinsic_viscosity_is_rejected() {
         let mut v = toml::Value::Table(toml::toml! {

@@ -60,7 +60,7 @@ const LOG_V_MAX: f64 = 2.0;
 const PER_DECADE: usize = 40;
 
 impl Mechanistic {
-    /// Mechanics parameters for particles of radius `r` [m].
+    /// Mechanics parameters for particles of radius `r` \[m\].
     pub fn bridge(&self, r: f64) -> BridgeParams {
         BridgeParams {
             alpha: self.alpha,
@@ -130,7 +130,7 @@ impl Mechanistic {
         self.lookup(v).0
     }
 
-    /// Builds the table for particles of diameter `d` [m].
+    /// Builds the table for particles of diameter `d` \[m\].
     pub fn prepare_for(&mut self, d: f64) -> Result<(), crate::ParamError> {
         self.tabulate(0.5 * d)
             .map_err(|m| crate::ParamError::new("alpha_w", m))

@@ -104,7 +104,7 @@ fn exp(y: f64) -> f64 {
 #[crate::params]
 #[derive(Debug, Clone)]
 pub struct Krieger {
-    /// beta: exponent (Krieger's [eta] C_max); 1.89 in the paper.
+    /// beta: exponent (Krieger's \[eta\] C_max); 1.89 in the paper.
     #[param(default = 1.89, unit = "-", above = 0.0)]
     pub exponent: f64,
 }
