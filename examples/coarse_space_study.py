@@ -11,11 +11,8 @@ and by pyamg's smoothed aggregation and Ruge-Stueben for comparison.
     python3 -m venv /tmp/venv && /tmp/venv/bin/pip install numpy scipy pyamg
     /tmp/venv/bin/python examples/coarse_space_study.py /tmp/mm/A_t0.mtx /tmp/mm/b_t0.mtx 301 101
 
-Measured with pyamg 5.4.1, scipy 1.17.1 (2026-12-14): plain alpha 1 / 1.5 / 1.9: 57 / 32 / 25;
-exact solve at level 2: 14, at level 1: 11; W-cycle (alpha 1.9): 18; smoothed aggregation on
-the same aggregates: 13; dropping weakly coupled cells from aggregates (theta 0.02 / 0.05 / 0.1 /
-0.2): 29 / 61 / 48 / no convergence in 300; pyamg smoothed aggregation (operator complexity
-1.46) / Ruge-Stueben (2.57): 13 / 13. About 7 s.
+docs/performance.md ("Tried and not adopted") has the iteration counts it prints, measured with
+pyamg 5.4.1 and scipy 1.17.1. About 7 s.
 """
 import sys
 
@@ -33,7 +30,7 @@ assert A.shape[0] == NX * NY
 
 
 def aggregates(a, nx, ny, theta=None):
-    """2 x 2 cell aggregates (as in src/linsolve/multigrid.rs). With theta, only the largest
+    """2 x 2 cell aggregates (as in src/linsolve/pc/multigrid.rs). With theta, only the largest
     strongly coupled (-a_ij >= theta sqrt(a_ii a_jj)) component of each block stays in it."""
     cx, cy = (nx + 1) // 2, (ny + 1) // 2
     rows, cols = [], []

@@ -184,8 +184,8 @@ fn hindered_settling_in_a_closed_box() {
 /// Runs the packing scene at Courant number `cfl`: asserts that C never exceeds C_max and that
 /// the cell packed against the bridge stays packed; returns the bridge line, the upstream end of
 /// the exactly packed block after every step (once the bridge cell is packed), and the upstream
-/// end of the cells at 90% of C_max or more at the end. The solves go to rtol 1e-8 (the code
-/// default; the paper scene solves to 1e-6): whether a cell is packed exactly, to 1e-9, is
+/// end of the cells at 90% of C_max or more at the end. The solves go to rtol 1e-8 (100 times
+/// below the default 1e-6): whether a cell is packed exactly, to 1e-9, is
 /// decided by perturbations of that size, and at 1e-6 the initial guess alone moved the exactly
 /// packed block's growth from 3 cells to 2 (cubic against quadratic).
 fn packing_run(cfl: f64) -> (usize, Vec<usize>, usize) {

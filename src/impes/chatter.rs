@@ -59,8 +59,8 @@ impl BridgingChanges {
             return;
         }
         // Blocks of 64 faces tested by or-ing the bits' xor: one vectorised pass where nothing
-        // changed (most faces, most steps; a lane-wise `!=` with a test per 8 faces was 2% of an
-        // elliptic-sand-dynamic run). Bits differ where values are equal only for -0 / +0, which
+        // changed (most faces, most steps), cheaper than a lane-wise `!=` with a test per 8
+        // faces. Bits differ where values are equal only for -0 / +0, which
         // the per-face test below skips.
         const L: usize = 64;
         let mut count = 0u64;

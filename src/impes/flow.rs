@@ -142,9 +142,8 @@ impl Simulation<'_> {
             })?;
         // The projection costs about one CG + multigrid iteration at 301 x 101 (it streams
         // seven vectors and forms a 4 x 4 outer product per face), so it is skipped after a
-        // solve of three iterations or fewer, where the polynomial guess leaves it little to
-        // gain (linear-neutral-standard: 3.00 -> 3.06 iterations per solve and 22% more solve
-        // time with it; elliptic-sand-standard to 1500 s: 1.99 -> 1.37, no faster).
+        // solve of three iterations or fewer, where the polynomial guess leaves it too little to
+        // gain to pay for itself.
         if self.physics.project_guess && self.state.last_iterations > 3 {
             let t0 = Instant::now();
             self.state.guess.project(

@@ -4,8 +4,8 @@
 //!
 //! `polynomial` (default): the polynomial of degree `guess_order` through the last solutions, evaluated at
 //! the new time (0 = the last solution). The pressure moves smoothly in time while fronts sweep
-//! through cells, so each degree starts an iterative solver closer (linear-neutral-standard at
-//! 301 x 101, CG + multigrid, iterations per solve: 6.72 linear, 5.70 quadratic, 5.56 cubic).
+//! through cells, so each degree starts an iterative solver closer (docs/performance.md has the
+//! iterations per solve by degree).
 //!
 //! `projection`: the combination of the last solution and up to three older ones
 //! with the least error in the energy norm of the current matrix, ||x - A^-1 b||_A: a Galerkin
@@ -266,9 +266,8 @@ fn gram(
 }
 
 /// G += sum_i t_i d_i d_i^T with the jumps d_i = hi_i - lo_i of the four basis rows (the upper
-/// triangle; `t.len()` a multiple of 4), four faces per lane, the ten sums written out (with
-/// nested array closures they stayed on the stack: `perf annotate`, 4.7% of an
-/// elliptic-neutral-standard run against 3.4%).
+/// triangle; `t.len()` a multiple of 4), four faces per lane, the ten sums written out so that
+/// they stay in registers (nested array closures keep them on the stack).
 fn add_faces(g: &mut [[f64; B]; B], t: &[f64], hi: [&[f64]; B], lo: [&[f64]; B]) {
     let n = t.len();
     fn c(s: &[f64], n: usize) -> std::slice::ChunksExact<'_, f64> {

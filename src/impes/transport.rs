@@ -84,7 +84,8 @@ pub(crate) struct Transport {
     skip_clear: bool,
     /// Per row j, the first interior x-face (>= 1) from which `fx` is known to be 0 up to the
     /// outlet face (exclusive), and the first column from which the y-faces below row j are 0:
-    /// clear rows' tails are then zeroed once, not on every call (a memset was 3-5% of a sand run).
+    /// clear rows' tails are then zeroed once, not on every call (a memset per call is a
+    /// noticeable part of a sand run).
     fx_zero: Vec<usize>,
     fy_zero: Vec<usize>,
 }
@@ -158,8 +159,8 @@ impl Transport {
     /// Clear fluid costs nothing: C >= 0, so a cell with C = 0 is a local minimum, its limited
     /// slope is 0 (the limiters vanish for r <= 0) and so are its face values. A face flux is
     /// then nonzero only next to a cell with C != 0, and each row computes only the faces
-    /// around its cells with C != 0 and the rows next to it (72% of the cells of
-    /// linear-neutral-standard are clear, averaged over the run); the other fluxes are 0.
+    /// around its cells with C != 0 and the rows next to it (most cells of the paper scenes are
+    /// clear for most of a run); the other fluxes are 0.
     fn fluxes_with(&mut self, s: &StageInputs<'_>, c: &[f64], slope: impl Fn(f64, f64) -> f64) {
         let g = s.grid;
         let (nx, ny) = (g.nx, g.ny);

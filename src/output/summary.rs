@@ -164,8 +164,8 @@ pub struct CompanionDelta {
 
 /// How far Delta p moves when every pressure solve is converged 100 times further
 /// (`linear_solver.rtol` / 100), from one companion run. Where the run depends smoothly on its
-/// pressures this is the error the Krylov tolerance leaves in Delta p (~1e-10 relative at the
-/// default 1e-8). Where it amplifies small perturbations (an arrest that switches on a face
+/// pressures this is the error the Krylov tolerance leaves in Delta p (a fraction of the
+/// tolerance, relative). Where it amplifies small perturbations (an arrest that switches on a face
 /// speed, gravity-driven convection) it measures that amplification instead: Delta p is then
 /// determined only to about this size by any perturbation of the solves' size, a floor for
 /// the other estimates and for comparisons between runs.
@@ -180,8 +180,8 @@ pub struct SolverErrorEstimate {
 
 /// A time-step error indicator from one companion run on the same mesh with twice the step:
 /// `numerics.stages` 2 s - 1 instead of s (SSPRK(s,2) steps s - 1 Euler bounds): half the
-/// pressure solves, so the companion costs 0.5-1 times the run (measured at s = 2, 301 x 101),
-/// where a companion at half the step would cost twice the run. The estimate is
+/// pressure solves, so the companion costs less than the run, where a companion at half the
+/// step would cost twice the run. The estimate is
 /// |dp - dp_companion| / (2^p - 1) with p = 1: the error of Delta p is first order in the step
 /// where packing or arrest switch (`study --vary cfl` on linear-sand-standard: order 1.2-1.6),
 /// so this bounds it there and overestimates second-order errors by 3.

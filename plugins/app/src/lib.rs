@@ -1,6 +1,6 @@
 //! The proppant application: the command line ([`cli`]) and its subcommands over the framework
 //! crate `proppant`, linked with every plugin crate under plugins/ (the build script names each
-//! one, so its closures are registered; see plugins/README.md).
+//! one, so its closures are registered; see docs/extending.md).
 
 #![allow(clippy::needless_range_loop)]
 

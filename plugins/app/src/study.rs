@@ -308,7 +308,7 @@ pub fn run(
     output::write_atomic(&out.join(format!("{stem}.csv")), csv.as_bytes())?;
     plot::write_line_plot(
         &format!(
-            "{}: error of dp against wall time, varying {:?}",
+            "{}: error of Δp against wall time, varying {:?}",
             scene.name, vary
         ),
         "wall time [s]",

@@ -191,3 +191,51 @@ fn readme_is_short() {
         "README.md has {n} lines; the reference belongs in docs/"
     );
 }
+
+/// Every TOML block of the README and docs/ is a valid scene: a whole one (it has `[grid]`) as
+/// it stands, a fragment (a closure section, say) merged into tests/scenes/base.toml. So the
+/// annotated scenes a reader copies stay valid as the keys change.
+#[test]
+fn scenes_in_the_docs_are_valid() {
+    let root = common::root();
+    let mut pages = vec![root.join("README.md")];
+    files(&root.join("docs"), &mut pages);
+    let mut checked = 0;
+    let mut bad = Vec::new();
+    for page in pages
+        .iter()
+        .filter(|p| p.extension().is_some_and(|e| e == "md"))
+    {
+        let text = std::fs::read_to_string(page).unwrap();
+        for block in text.split("```toml\n").skip(1) {
+            let block = block.split("```").next().unwrap();
+            let block: String = block
+                .lines()
+                .map(|l| l.trim_start())
+                .collect::<Vec<_>>()
+                .join("\n");
+            let scene = if block.contains("[grid]") {
+                block.clone()
+            } else {
+                let mut base: toml::Table = common::base_scene().parse().unwrap();
+                let frag: toml::Table = match block.parse() {
+                    Ok(t) => t,
+                    Err(e) => {
+                        bad.push(format!("{}: {e}\n{block}", page.display()));
+                        continue;
+                    }
+                };
+                for (k, v) in frag {
+                    base.insert(k, v);
+                }
+                toml::to_string(&base).unwrap()
+            };
+            checked += 1;
+            if let Err(e) = proppant::scene::Scene::from_str_with(&scene, &[], &root) {
+                bad.push(format!("{}: {e}\n{block}", page.display()));
+            }
+        }
+    }
+    assert!(checked >= 3, "only {checked} TOML blocks found");
+    assert!(bad.is_empty(), "{}", bad.join("\n\n"));
+}

@@ -1,6 +1,6 @@
 //! The GEOS proppant closure set as a proppant plugin: Allen/Newton settling regimes with
 //! exponential hindrance, and Keck's suspension viscosity. It depends only on the framework's
-//! public traits; the application crate links it (see plugins/README.md).
+//! public traits; the application crate links it (see docs/extending.md).
 
 use proppant::closures::rheology::Rheology;
 use proppant::closures::settling::{SettlingContext, SettlingLaw};

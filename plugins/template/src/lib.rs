@@ -1,4 +1,4 @@
-//! Template plugin: the smallest complete closure crate (see plugins/README.md, which walks
+//! Template plugin: the smallest complete closure crate (docs/extending.md walks
 //! through this file). It adds Mooney's suspension viscosity.
 
 use proppant::closures::rheology::Rheology;

@@ -60,7 +60,7 @@ pub(crate) fn step_bound(
     // A w_k / (a sum_f B_f |q_f|) over the faces through which k loses particles (inflow
     // faces carry C_f >= 0 and do not count); a cell that loses nothing gives +inf. The sums
     // go to a segment buffer (element-wise, vectorised) and the minimum runs in four lanes:
-    // a single running min chained every cell's division (latency-bound, 4.5% of a run).
+    // a single running min would chain every cell's division (latency-bound).
     const SEG: usize = 256;
     let mut buf = [0.0f64; SEG];
     let mut lanes = [f64::INFINITY; 4];

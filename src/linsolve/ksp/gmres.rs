@@ -17,7 +17,8 @@ pub struct Gmres {
     #[param(default = 5000, min = 1)]
     pub max_iterations: usize,
     /// Restart length m: Arnoldi vectors per cycle (doubled after a cycle that reduced the
-    /// residual by less than a factor of 2).
+    /// residual by less than a factor of 2, up to the larger of m and the cycle whose vectors
+    /// take 128 MB).
     #[param(default = 30, min = 1)]
     pub restart: usize,
     /// Augmentation vectors k of LGMRES(m, k): the last k cycles' updates join each cycle's
@@ -43,7 +44,12 @@ pub(super) fn vectors(aug: usize) -> usize {
 /// short cycle cannot resolve (GMRES(30) + IC(0) from x = 0 on the sand scene's first matrix at
 /// 150 x 50: no convergence in 5000 iterations, where CG takes 149), so a cycle that reduces the
 /// residual by less than a factor of 2 doubles the next cycle's length: GMRES then tends to the
-/// unrestarted method, whose residual is never above CG's in the same space.
+/// unrestarted method, whose residual is never above CG's in the same space. The doubling stops
+/// at [`MAX_CYCLE_BYTES`] of Arnoldi vectors: a cycle of m vectors costs m^2 n, and with a
+/// weak preconditioner on a packed state unbounded doubling reached thousands of vectors.
+/// Most bytes the Arnoldi vectors of one GMRES cycle may take.
+pub const MAX_CYCLE_BYTES: usize = 128 << 20;
+
 pub(super) fn iterate(
     k: &mut Krylov,
     csr: Option<&CsrMatrix>,
@@ -66,6 +72,8 @@ pub(super) fn iterate(
     let (r, w) = rest.split_at_mut(1);
     let (r, w) = (&mut r[0], &mut w[0]);
     let mut m = restart;
+    // Two vectors per Arnoldi step (the basis and the preconditioned directions).
+    let longest = restart.max(MAX_CYCLE_BYTES / (16 * n.max(1)));
     // The augmentation vectors held so far (newest last, at most `aug`).
     let mut held = 0;
     let mut total = 0;
@@ -80,7 +88,7 @@ pub(super) fn iterate(
             return Ok(total);
         }
         if beta > 0.5 * last_beta {
-            m = (2 * m).min(max_it.max(restart));
+            m = (2 * m).min(max_it.max(restart)).min(longest);
         }
         last_beta = beta;
         let s = m + held;
