@@ -172,7 +172,7 @@ pub fn run(scene: &Scene, times: &[f64], out: &Path, export_dir: Option<&Path>) 
                         );
                         let _ = writeln!(
                             csv,
-                            "{},{label},{start},{},{},{},{:e},{:e},converged",
+                            "{},\"{label}\",{start},{},{},{},{:e},{:e},converged",
                             sys.time_s,
                             setup * 1e3,
                             st.solve_s * 1e3,
@@ -188,8 +188,12 @@ pub fn run(scene: &Scene, times: &[f64], out: &Path, export_dir: Option<&Path>) 
                         let _ =
                             writeln!(table, "| {label} | {start} | - | - | - | failed: {m} | - |");
                         let reason = m.replace(',', ";").replace('"', "'");
-                        let _ =
-                            writeln!(csv, "{},{label},{start},,,,,,failed: {reason}", sys.time_s);
+                        let _ = writeln!(
+                            csv,
+                            "{},\"{label}\",{start},,,,,,\"failed: {}\"",
+                            sys.time_s,
+                            reason.replace('"', "'")
+                        );
                         // The chart keeps a failed configuration's row, empty and so labelled.
                         if start == "warm" && k + 1 == last {
                             bars.push((format!("{label} (failed)"), f64::NAN));

@@ -221,6 +221,21 @@ fn solvers_study_runs_every_configuration_and_exports() {
     for f in ["solvers.csv", "solvers.md", "solvers.png"] {
         assert!(out.join(f).exists());
     }
+    // Every row has the header's nine fields (labels such as `gmres(30,3)+ic0` hold a comma,
+    // so they are quoted).
+    let csv = std::fs::read_to_string(out.join("solvers.csv")).unwrap();
+    for line in csv.lines() {
+        let (mut fields, mut quoted) = (1, false);
+        for ch in line.chars() {
+            match ch {
+                '"' => quoted = !quoted,
+                ',' if !quoted => fields += 1,
+                _ => {}
+            }
+        }
+        assert_eq!(fields, 9, "{line}");
+    }
+    assert!(csv.contains("\"gmres(30,3)+ic0\""), "{csv}");
     let a = std::fs::read_to_string(mtx.join("A_t0.mtx")).unwrap();
     assert!(a.starts_with("%%MatrixMarket matrix coordinate real symmetric"));
     // 10 x 4 grid: 40 diagonal + 9*4 + 10*3 lower entries, after the two comment lines.
