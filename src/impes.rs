@@ -15,6 +15,7 @@ use crate::grid::Grid;
 use crate::linsolve::SolveStats;
 use crate::scene::Scene;
 
+mod boundary;
 mod chatter;
 mod guess;
 pub mod pressure;
@@ -27,6 +28,7 @@ mod setup;
 mod state;
 mod width;
 
+pub use boundary::{Boundary, BoundaryFace, SegmentReport, segment_faces};
 pub use chatter::{CHATTER_REVERSALS, ChangeReport};
 pub use guess::MAX_GUESS_ORDER;
 pub use state::{ChannelFields, MassBalance, PhaseTimes, Scales, State, Stats};
@@ -140,6 +142,8 @@ pub struct Simulation<'s> {
     pub stats: Stats,
     /// The aperture and what follows from it.
     pub channel: ChannelFields,
+    /// Inlet and outlet segments (None: the paper's whole-edge inlet and outlet).
+    pub boundary: Option<Boundary>,
     system: PressureSystem,
     work: Workspace,
     physics: Physics,
@@ -166,8 +170,13 @@ impl<'s> Simulation<'s> {
         );
         let physics = Physics::of(sc);
         let (w, wx, wy) = setup::apertures(sc, &grid, &physics.wctx)?;
-        let scales = Scales::of(sc, &grid, &wx)?;
-        let channel = ChannelFields::new(sc, &grid, &scales, physics.bridging_dep, (w, wx, wy));
+        let boundary = Boundary::of(sc, &grid, &wx, &wy);
+        let scales = Scales::of(sc, &grid, &wx, boundary.as_ref())?;
+        let mut channel = ChannelFields::new(sc, &grid, &scales, physics.bridging_dep, (w, wx, wy));
+        if boundary.is_some() {
+            // The segments carry every boundary flux.
+            channel.inlet.fill(0.0);
+        }
         let physics = Physics {
             cstar: if scales.settling_velocity != 0.0 {
                 setup::settling_peak(sc.settling.as_ref(), sc.particles.max_concentration)?
@@ -184,6 +193,7 @@ impl<'s> Simulation<'s> {
             system: PressureSystem::new(sc, &grid, physics.gravity_on)?,
             work: Workspace::new(sc, &grid, &physics),
             channel,
+            boundary,
             grid,
             scales,
             physics,
@@ -191,7 +201,29 @@ impl<'s> Simulation<'s> {
         if sim.physics.bridging_dep == Dependence::Width {
             sim.update_bridging();
         }
+        if sim.boundary.is_some() {
+            // Particles can enter anywhere on the boundary: no row is skipped as clear.
+            sim.work.transport.full_rows();
+        }
+        sim.update_boundary();
         Ok(sim)
+    }
+
+    /// The segments' inflows, concentrations and outlet pressures at the current time.
+    fn update_boundary(&mut self) {
+        let sc = self.scene;
+        let s = &self.scales;
+        let t_si = self.state.time * s.time;
+        let flux_scale = s.velocity * s.width_scale * s.length;
+        let default_rate = s.inlet_velocity
+            * (0..self.grid.ny)
+                .map(|j| self.channel.wx[self.grid.xface(0, j)] * self.grid.dy)
+                .sum::<f64>()
+            * flux_scale;
+        let injecting = t_si < sc.injection.duration;
+        if let Some(b) = &mut self.boundary {
+            b.update(sc, t_si, injecting, flux_scale, s.pressure, default_rate);
+        }
     }
 
     /// Sets an initial concentration field (C per cell), e.g. for tests.
@@ -217,11 +249,15 @@ impl<'s> Simulation<'s> {
 
     /// Overrides the inlet velocity (nondimensional), e.g. 0 for a fluid at rest.
     pub fn set_inlet_velocity(&mut self, u_in: f64) {
-        for j in 0..self.grid.ny {
-            self.channel.inlet[j] = u_in * self.channel.wx[self.grid.xface(0, j)] * self.grid.dy;
+        if self.boundary.is_none() {
+            for j in 0..self.grid.ny {
+                self.channel.inlet[j] =
+                    u_in * self.channel.wx[self.grid.xface(0, j)] * self.grid.dy;
+            }
         }
         self.scales.inlet_velocity = u_in;
         self.scales.inlet_velocity_si = u_in * self.scales.velocity;
+        self.update_boundary();
     }
 
     /// Integral of w C over the channel.
@@ -237,6 +273,9 @@ impl<'s> Simulation<'s> {
     /// Centre-line pressure drop p(0, h/2) - p(1, h/2) from boundary-face values (the two middle
     /// rows averaged when ny is even).
     pub fn pressure_drop(&self) -> f64 {
+        if let Some(b) = &self.boundary {
+            return self.segment_pressure_drop(b);
+        }
         let ny = self.grid.ny;
         let rows: Vec<usize> = if ny.is_multiple_of(2) {
             vec![ny / 2 - 1, ny / 2]
@@ -247,6 +286,25 @@ impl<'s> Simulation<'s> {
             .map(|&j| self.state.p_in[j] - self.state.p_out[j])
             .sum::<f64>()
             / rows.len() as f64
+    }
+
+    /// With segments: the mean over the inlet faces minus the mean over the outlet faces of the
+    /// face pressure above hydrostatic, p' (an inlet face's from its cell's and its inflow over
+    /// the half-cell transmissibility).
+    fn segment_pressure_drop(&self, b: &Boundary) -> f64 {
+        let (mut p_in, mut n_in, mut p_out, mut n_out) = (0.0, 0usize, 0.0, 0usize);
+        for (k, f) in b.faces.iter().enumerate() {
+            if f.inlet {
+                let t = self.work.mob.get(f.cell).copied().unwrap_or(0.0) * f.half;
+                let over = if t > 0.0 { b.q_in[k] / t } else { 0.0 };
+                p_in += self.state.p_dev[f.cell] + over;
+                n_in += 1;
+            } else {
+                p_out += b.p_out[k];
+                n_out += 1;
+            }
+        }
+        p_in / n_in.max(1) as f64 - p_out / n_out.max(1) as f64
     }
 
     /// Largest |face flux| over all faces.
@@ -271,6 +329,10 @@ impl<'s> Simulation<'s> {
             &mut self.work.extent,
             &mut self.work.reach,
         );
+        if self.boundary.is_some() {
+            // Segments can feed any boundary cell: the bound is taken over every cell.
+            self.work.reach.fill((0, g.nx));
+        }
         let settle =
             (!self.channel.settle_coef.is_empty()).then_some(&self.channel.settle_coef[..]);
         let (bx, by) = self.state.face_b.split_at(g.xfaces());
@@ -307,6 +369,9 @@ impl<'s> Simulation<'s> {
             h
         };
         self.update_width();
+        if self.boundary.is_some() {
+            self.update_boundary();
+        }
         let solve = self.face_fluxes()?;
         let dp = self.pressure_drop();
         let t0 = Instant::now();
@@ -353,7 +418,10 @@ impl<'s> Simulation<'s> {
 
     /// C_in while injection lasts, then 0.
     fn inlet_concentration(&self) -> f64 {
-        if self.state.time * self.scales.time < self.scene.injection.duration {
+        if self.boundary.is_some() {
+            // Each segment face carries its own (`Boundary::c_in`).
+            0.0
+        } else if self.state.time * self.scales.time < self.scene.injection.duration {
             self.scene.injection.concentration
         } else {
             0.0
@@ -398,6 +466,7 @@ impl<'s> Simulation<'s> {
             c_in,
             settling,
             cmax: sc.particles.max_concentration,
+            boundary: self.boundary.as_ref(),
         };
         let tr = &mut self.work.transport;
         tr.limited = 0;
@@ -419,7 +488,15 @@ impl<'s> Simulation<'s> {
                 (&self.work.m1, &mut self.work.m2, &mut self.work.m2_zero)
             };
             let (a, b) = tr
-                .stage(&self.grid, inp_m, &self.channel.cap, h, out_m, out_zero)
+                .stage(
+                    &self.grid,
+                    inp_m,
+                    &self.channel.cap,
+                    h,
+                    out_m,
+                    out_zero,
+                    self.boundary.as_ref(),
+                )
                 .map_err(|msg| run_err(self.state.time, self.state.step, msg))?;
             (inl, out) = (inl + a, out + b);
             if i > 0 {
@@ -501,12 +578,23 @@ impl<'s> Simulation<'s> {
                     ),
                 ));
             }
-            // Land exactly on the end of injection and the end of the run.
-            let target = if self.state.time < t_inj * (1.0 - 1e-12) {
+            // Land exactly on the end of injection, on every change of a segment's schedule
+            // and on the end of the run.
+            let mut target = if self.state.time < t_inj * (1.0 - 1e-12) {
                 t_inj.min(t_end)
             } else {
                 t_end
             };
+            if let Some(b) = &self.boundary {
+                let next = b
+                    .breakpoints
+                    .iter()
+                    .map(|t| t / self.scales.time)
+                    .find(|&t| t > self.state.time * (1.0 + 1e-12));
+                if let Some(t) = next {
+                    target = target.min(t);
+                }
+            }
             let info = self.step(target - self.state.time)?;
             obs.on_step(self, &info)?;
             if obs.stop(self) {
@@ -515,6 +603,9 @@ impl<'s> Simulation<'s> {
         }
         // The reported pressure is that of the final state.
         self.update_width();
+        if self.boundary.is_some() {
+            self.update_boundary();
+        }
         self.solve_pressure()?;
         if matches!(self.physics.bridging_dep, Dependence::Flow(_)) {
             self.update_bridging();

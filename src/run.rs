@@ -623,7 +623,9 @@ fn plausible(sim: &Simulation<'_>) -> Result<()> {
         )));
     }
     let sinks = !sim.scene.leakoff.is_none() || !sim.scene.channel.width.is_static();
-    if dp < 0.0 && sim.scales.inlet_velocity > 0.0 && !sinks {
+    // With segments the drop is taken above each column's hydrostatic pressure, which a heavy
+    // slurry column at the inlets can make negative.
+    if dp < 0.0 && sim.scales.inlet_velocity > 0.0 && !sinks && sim.boundary.is_none() {
         return Err(fail(format!(
             "the pressure drop {dp:e} is negative while fluid is injected, which no physical run gives: check numerics.velocity_scale (U = {:e} m/s against an inlet velocity of {:e} m/s) and the closures' parameters",
             sim.scales.velocity, sim.scales.inlet_velocity_si

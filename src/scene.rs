@@ -60,7 +60,82 @@ pub struct Particles {
     pub max_concentration: f64,
 }
 
-/// Injection at x = 0: uniform inlet velocity carrying C = C_in while injection lasts.
+crate::choice! {
+    /// An edge of the channel (docs/guide.md "Inlets and outlets").
+    pub enum Edge {
+        /// x = 0; positions along it are heights y [m].
+        Left = "left",
+        /// x = L; positions along it are heights y [m].
+        Right = "right",
+        /// y = 0 (the floor); positions along it are distances x from the left edge [m].
+        Bottom = "bottom",
+        /// y = H; positions along it are distances x from the left edge [m].
+        Top = "top",
+    }
+}
+
+impl Edge {
+    /// The edge's length [m] in a channel of length `l` and height `h`.
+    pub fn length(self, l: f64, h: f64) -> f64 {
+        match self {
+            Edge::Left | Edge::Right => h,
+            Edge::Bottom | Edge::Top => l,
+        }
+    }
+}
+
+/// An inlet segment (a perforation, a cluster): a range of one edge through which a given
+/// volumetric rate enters with a given concentration, at a uniform velocity over its faces.
+#[crate::params]
+#[derive(Debug, Clone)]
+pub struct Inlet {
+    /// The edge it lies on: `left`, `right`, `bottom` or `top`.
+    #[param(required)]
+    pub edge: Edge,
+    /// Start of the range along the edge (height for left and right, distance from the left
+    /// edge for bottom and top).
+    #[param(required, unit = "m", min = 0.0)]
+    pub from: f64,
+    /// End of the range along the edge; a face belongs to the segment when its centre lies in
+    /// [from, to].
+    #[param(required, unit = "m", min = 0.0)]
+    pub to: f64,
+    /// Volumetric rate of the slurry through the segment (give this or `schedule`).
+    #[param(unit = "m^3/s", above = 0.0)]
+    pub rate: Option<f64>,
+    /// Particle volume fraction of the slurry while the injection lasts; default
+    /// `injection.concentration`.
+    #[param(unit = "-", min = 0.0, below = 1.0)]
+    pub concentration: Option<f64>,
+    /// Pump stages instead of `rate`: rows [t, rate, C] (s, m^3/s, volume fraction), the rate
+    /// and concentration holding from each row's time to the next's; the first row at t = 0.
+    #[param(default = Vec::new(), min = 0.0)]
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub schedule: Vec<Vec<f64>>,
+}
+
+/// An outlet segment: a range of one edge held at a given pressure.
+#[crate::params]
+#[derive(Debug, Clone)]
+pub struct Outlet {
+    /// The edge it lies on: `left`, `right`, `bottom` or `top`.
+    #[param(required)]
+    pub edge: Edge,
+    /// Start of the range along the edge.
+    #[param(required, unit = "m", min = 0.0)]
+    pub from: f64,
+    /// End of the range along the edge.
+    #[param(required, unit = "m", min = 0.0)]
+    pub to: f64,
+    /// Pressure at the segment above the hydrostatic pressure of the slurry column below it
+    /// (datum: p = 0 at the floor y = 0 of a column at rest).
+    #[param(default = 0.0, unit = "Pa")]
+    pub pressure: f64,
+}
+
+/// Injection: by default through the whole inlet edge x = 0 at a uniform velocity (or a total
+/// flux), carrying C = C_in while injection lasts, then clean fluid at the same rate; or through
+/// the segments `[[injection.inlets]]`.
 #[crate::params]
 #[derive(Debug, Clone)]
 pub struct Injection {
@@ -76,6 +151,10 @@ pub struct Injection {
     /// Total injected flux (give this or `velocity`).
     #[param(unit = "m^3/s", above = 0.0)]
     pub flux: Option<f64>,
+    /// Inlet segments instead of the whole left edge (then neither `velocity` nor `flux`).
+    #[param(default = Vec::new())]
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub inlets: Vec<Inlet>,
 }
 
 /// The mesh.
@@ -267,6 +346,11 @@ pub struct Scene {
     /// Leak-off through the walls.
     #[param(default = Box::new(NoLeakOff::default()))]
     pub leakoff: Box<dyn LeakOff>,
+    /// Outlet segments instead of the whole right edge (`[[outlets]]`); every boundary face
+    /// that is neither an inlet nor an outlet is a wall.
+    #[param(default = Vec::new())]
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub outlets: Vec<Outlet>,
     /// Solver of the pressure equation.
     #[param(default = Box::new(Cg::default()))]
     pub linear_solver: Box<dyn LinearSolverSpec>,
@@ -354,7 +438,11 @@ impl Scene {
             )
             .into());
         }
+        if !inj.inlets.is_empty() || !self.outlets.is_empty() {
+            self.check_segments()?;
+        }
         match (inj.velocity, inj.flux) {
+            _ if !inj.inlets.is_empty() => {}
             (Some(_), None) | (None, Some(_)) => {}
             (Some(_), Some(_)) => {
                 return Err(scene_err(
@@ -393,6 +481,152 @@ impl Scene {
         self.linear_solver
             .prepare()
             .map_err(|e| e.within("linear_solver"))?;
+        Ok(())
+    }
+
+    /// Inlet and outlet segments: inside their edge, non-empty at this mesh, not overlapping,
+    /// with a rate or a schedule; inlets exclude `injection.velocity` and `flux`.
+    fn check_segments(&self) -> Result<()> {
+        let inj = &self.injection;
+        let (l, h) = (self.channel.length, self.channel.height);
+        let (nx, ny) = (self.grid.nx, self.grid.ny);
+        let err = |key: String, msg: String| -> Error { ParamError::new(key, msg).into() };
+        if !inj.inlets.is_empty() && (inj.velocity.is_some() || inj.flux.is_some()) {
+            return Err(err(
+                "injection".into(),
+                "give either [[injection.inlets]] segments or `velocity` / `flux`, not both".into(),
+            ));
+        }
+        if !inj.inlets.is_empty() && self.outlets.is_empty() {
+            return Err(err(
+                "outlets".into(),
+                "[[injection.inlets]] need at least one [[outlets]] segment (every other boundary face is a wall)".into(),
+            ));
+        }
+        // (edge, first face, last face + 1, key) of every segment, for the overlap check.
+        let mut taken: Vec<(Edge, usize, usize, String)> = Vec::new();
+        let segs = inj
+            .inlets
+            .iter()
+            .enumerate()
+            .map(|(i, s)| (format!("injection.inlets[{i}]"), s.edge, s.from, s.to))
+            .chain(
+                self.outlets
+                    .iter()
+                    .enumerate()
+                    .map(|(i, s)| (format!("outlets[{i}]"), s.edge, s.from, s.to)),
+            );
+        for (key, edge, from, to) in segs {
+            let len = edge.length(l, h);
+            if to > len * (1.0 + 1e-12) {
+                return Err(err(
+                    format!("{key}.to"),
+                    format!(
+                        "expected at most the {} edge's length {} m, got {}",
+                        edge.name(),
+                        crate::params::number(len),
+                        crate::params::number(to)
+                    ),
+                ));
+            }
+            if from >= to {
+                return Err(err(
+                    format!("{key}.from"),
+                    format!(
+                        "expected from < to, got from = {} and to = {}",
+                        crate::params::number(from),
+                        crate::params::number(to)
+                    ),
+                ));
+            }
+            let n = match edge {
+                Edge::Left | Edge::Right => ny,
+                Edge::Bottom | Edge::Top => nx,
+            };
+            let (a, b) = crate::impes::segment_faces(from, to, len, n);
+            if a >= b {
+                return Err(err(
+                    key.clone(),
+                    format!(
+                        "[{}, {}] m covers no face centre of the {} edge at this mesh (faces {} m apart); widen it or refine the grid",
+                        crate::params::number(from),
+                        crate::params::number(to),
+                        edge.name(),
+                        crate::params::number(len / n as f64)
+                    ),
+                ));
+            }
+            if let Some(o) = taken.iter().find(|t| t.0 == edge && t.1 < b && a < t.2) {
+                return Err(err(
+                    key.clone(),
+                    format!("overlaps {} on the {} edge", o.3, edge.name()),
+                ));
+            }
+            taken.push((edge, a, b, key));
+        }
+        for (i, s) in inj.inlets.iter().enumerate() {
+            let key = format!("injection.inlets[{i}]");
+            match (s.rate, s.schedule.is_empty()) {
+                (Some(_), true) => {}
+                (None, false) => {
+                    for (r, row) in s.schedule.iter().enumerate() {
+                        if row.len() != 3 {
+                            return Err(err(
+                                format!("{key}.schedule[{r}]"),
+                                format!("expected [t, rate, C], got {} values", row.len()),
+                            ));
+                        }
+                        if row[2] >= self.particles.max_concentration {
+                            return Err(err(
+                                format!("{key}.schedule[{r}]"),
+                                format!(
+                                    "expected C below particles.max_concentration = {}, got {}",
+                                    self.particles.max_concentration, row[2]
+                                ),
+                            ));
+                        }
+                        let t0 = if r == 0 { 0.0 } else { s.schedule[r - 1][0] };
+                        if (r == 0 && row[0] != 0.0) || (r > 0 && row[0] <= t0) {
+                            return Err(err(
+                                format!("{key}.schedule[{r}]"),
+                                "expected the first row at t = 0 and increasing times".into(),
+                            ));
+                        }
+                    }
+                    if self.numerics.pressure_tol > 0.0 {
+                        return Err(err(
+                            "numerics.pressure_tol".into(),
+                            format!(
+                                "the adaptive pressure update extrapolates fluxes in time and cannot follow the rate steps of {key}.schedule; set it to 0"
+                            ),
+                        ));
+                    }
+                }
+                (Some(_), false) => {
+                    return Err(err(
+                        format!("{key}.schedule"),
+                        "give either `rate` or `schedule`, not both".into(),
+                    ));
+                }
+                (None, true) => {
+                    return Err(err(
+                        format!("{key}.rate"),
+                        "missing; give `rate` [m^3/s] or `schedule`".into(),
+                    ));
+                }
+            }
+            if let Some(c) = s.concentration
+                && c >= self.particles.max_concentration
+            {
+                return Err(err(
+                    format!("{key}.concentration"),
+                    format!(
+                        "expected C below particles.max_concentration = {}, got {c}",
+                        self.particles.max_concentration
+                    ),
+                ));
+            }
+        }
         Ok(())
     }
 

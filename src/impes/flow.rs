@@ -112,6 +112,7 @@ impl Simulation<'_> {
             bu: self.scales.buoyancy_number,
             inlet: &self.channel.inlet,
             source: (!self.work.source.is_empty()).then_some(&self.work.source[..]),
+            boundary: self.boundary.as_ref(),
         };
         pressure::assemble(
             &inp,
@@ -187,6 +188,7 @@ impl Simulation<'_> {
             bu: self.scales.buoyancy_number,
             inlet: &self.channel.inlet,
             source: None,
+            boundary: self.boundary.as_ref(),
         };
         pressure::face_fluxes(
             &inp,

@@ -39,6 +39,9 @@ pub struct PressureInputs<'a> {
     pub inlet: &'a [f64],
     /// Volume source per cell, -(dw/dt + 2 v_l) * area, or None when zero.
     pub source: Option<&'a [f64]>,
+    /// Inlet and outlet segments (None: the whole left edge takes `inlet`, the whole right
+    /// edge is the outlet).
+    pub boundary: Option<&'a super::Boundary>,
 }
 
 /// Discrete hydrostatic pressure of every column, p_h(i, 0) = -Bu rho dy / 2 and
@@ -137,6 +140,27 @@ pub fn assemble(
     for j in 0..ny {
         rhs[g.cell(0, j)] += inp.inlet[j];
     }
+    if let Some(b) = inp.boundary {
+        // Walls everywhere but on the segments: an inlet face adds its inflow, an outlet face
+        // its half-cell term T (p_k - p_D) with p_D the deviation it holds (the hydrostatic
+        // part of the face's pressure is its column's p_h, as for the whole-edge outlet).
+        for j in 0..ny {
+            t.tx[g.xface(nx, j)] = 0.0;
+        }
+        for (k, f) in b.faces.iter().enumerate() {
+            if f.inlet {
+                rhs[f.cell] += b.q_in[k];
+            } else {
+                let tf = inp.mob[f.cell] * f.half;
+                if f.y_face {
+                    t.ty[f.face] = tf;
+                } else {
+                    t.tx[f.face] = tf;
+                }
+                rhs[f.cell] += tf * b.p_out[k];
+            }
+        }
+    }
     // Outlet hydrostatic profile: the last column's p_h.
     match inp.rho {
         Some(rho) => {
@@ -194,6 +218,7 @@ pub fn faces_without_gravity(
         bu: 0.0,
         inlet,
         source,
+        boundary: None,
     };
     let (mut b, mut p_out) = (vec![0.0; grid.cells()], vec![0.0; grid.ny]);
     let mut t = Transmissibility::new(grid);
@@ -252,6 +277,22 @@ pub fn face_fluxes(
         let (q, ty) = (&mut qy[j * nx..(j + 1) * nx], &t.ty[j * nx..(j + 1) * nx]);
         for i in 0..nx {
             q[i] = ty[i] * (pdn[i] - pup[i]);
+        }
+    }
+    if let Some(b) = inp.boundary {
+        // Each segment face's flux into the channel, stored along +x / +y.
+        for (k, f) in b.faces.iter().enumerate() {
+            let into = if f.inlet {
+                b.q_in[k]
+            } else {
+                let tf = if f.y_face { t.ty[f.face] } else { t.tx[f.face] };
+                tf * (b.p_out[k] - pd[f.cell])
+            };
+            if f.y_face {
+                qy[f.face] = f.sign * into;
+            } else {
+                qx[f.face] = f.sign * into;
+            }
         }
     }
 }

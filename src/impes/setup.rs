@@ -1,6 +1,7 @@
 //! Setting up a run: each part of a [`Simulation`](super::Simulation) built from the scene, with
 //! only what the scene's physics needs allocated.
 
+use super::boundary::Boundary;
 use super::chatter::BridgingChanges;
 use super::guess::Guess;
 use super::lag::PressureLag;
@@ -76,15 +77,29 @@ pub(super) fn settling_peak(
 impl Scales {
     /// The scales of `sc` (docs/model.md "Scales"); the inlet velocity of a flux follows from the
     /// inlet faces' apertures `wx`.
-    pub(super) fn of(sc: &Scene, grid: &Grid, wx: &[f64]) -> Result<Scales> {
+    pub(super) fn of(
+        sc: &Scene,
+        grid: &Grid,
+        wx: &[f64],
+        boundary: Option<&Boundary>,
+    ) -> Result<Scales> {
         let (mu, rho) = (sc.fluid.viscosity, sc.fluid.density);
         let (l, h_si, w0) = (sc.channel.length, sc.channel.height, sc.channel.width_scale);
         let inlet_sum: f64 = (0..grid.ny).map(|j| wx[grid.xface(0, j)] * grid.dy).sum();
-        let u_in_si = match (sc.injection.velocity, sc.injection.flux) {
-            (Some(v), _) => v,
-            (None, Some(q)) => q / (w0 * l * inlet_sum),
-            (None, None) => unreachable!("the scene's validation requires velocity or flux"),
+        let u_in_si = match (sc.injection.velocity, sc.injection.flux, boundary) {
+            (Some(v), _, _) => v,
+            (None, Some(q), _) => q / (w0 * l * inlet_sum),
+            // Inlet segments: the mean velocity through them, each at its largest rate.
+            (None, None, Some(b)) => b.rate_si / b.inlet_area_si,
+            (None, None, None) => {
+                unreachable!("the scene's validation requires velocity, flux or inlets")
+            }
         };
+        if !(u_in_si > 0.0) && sc.numerics.velocity_scale.is_none() {
+            return Err(Error::Scene(
+                "numerics.velocity_scale: needed when no inlet injects anything (every rate of the schedules is 0)".into(),
+            ));
+        }
         let u = sc.numerics.velocity_scale.unwrap_or(
             match (sc.injection.velocity, sc.injection.flux) {
                 (Some(v), _) => v,

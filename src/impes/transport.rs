@@ -27,6 +27,7 @@ mod tests;
 pub(crate) use bound::{bound_reach, step_bound};
 use bound::{nonzero_range, rows_hull};
 
+use super::boundary::Boundary;
 use crate::grid::Grid;
 use crate::scene::Limiter;
 
@@ -52,6 +53,8 @@ pub(crate) struct StageInputs<'a> {
     pub c_in: f64,
     pub settling: Option<Settling<'a>>,
     pub cmax: f64,
+    /// Inlet and outlet segments (None: the paper's boundaries, handled in the sweep).
+    pub boundary: Option<&'a Boundary>,
 }
 
 /// Workspace of the transport (allocated once per run).
@@ -116,6 +119,12 @@ impl Transport {
         }
     }
 
+    /// Every row's range is the whole row: nothing is skipped as clear (segments can feed any
+    /// boundary cell).
+    pub fn full_rows(&mut self) {
+        self.skip_clear = false;
+    }
+
     /// Particle face fluxes (per face, nondimensional) of concentration field `c`.
     pub fn fluxes(&mut self, s: &StageInputs<'_>, c: &[f64]) {
         let nx = s.grid.nx;
@@ -149,6 +158,24 @@ impl Transport {
             Limiter::VanLeer => self.fluxes_with(s, c, |a, b| Limiter::VanLeer.slope(a, b)),
             Limiter::Superbee => self.fluxes_with(s, c, |a, b| Limiter::Superbee.slope(a, b)),
             Limiter::Mc => self.fluxes_with(s, c, |a, b| Limiter::Mc.slope(a, b)),
+        }
+        if let Some(b) = s.boundary {
+            self.segment_fluxes(s, c, b);
+        }
+    }
+
+    /// The particle fluxes of the segments' faces: an inlet's carries its concentration, an
+    /// outlet's the cell's (zero gradient, in either direction); the sweep left the other
+    /// boundary faces (walls) at zero.
+    fn segment_fluxes(&mut self, s: &StageInputs<'_>, c: &[f64], b: &Boundary) {
+        for (k, f) in b.faces.iter().enumerate() {
+            let (q, out, mobility) = if f.y_face {
+                (s.qy[f.face], &mut self.fy[f.face], s.by.map(|v| v[f.face]))
+            } else {
+                (s.qx[f.face], &mut self.fx[f.face], s.bx.map(|v| v[f.face]))
+            };
+            let conc = if f.inlet { b.c_in[k] } else { c[f.cell] };
+            *out = q * conc * mobility.unwrap_or(1.0);
         }
     }
 
@@ -373,6 +400,7 @@ impl Transport {
         dt: f64,
         m_out: &mut [f64],
         out_zero: &mut [usize],
+        boundary: Option<&Boundary>,
     ) -> Result<(f64, f64), String> {
         let n = g.cells();
         let a_dt = g.area() / dt;
@@ -517,6 +545,23 @@ impl Transport {
             m_out[d] = (m[d] + s * div).clamp(0.0, cap[d]);
         }
         let (mut inl, mut out) = (0.0, 0.0);
+        if let Some(b) = boundary {
+            // Into the channel through inlets, out of it through outlets.
+            for f in &b.faces {
+                let v = f.sign
+                    * if f.y_face {
+                        self.fy[f.face]
+                    } else {
+                        self.fx[f.face]
+                    };
+                if f.inlet {
+                    inl += v;
+                } else {
+                    out -= v;
+                }
+            }
+            return Ok((inl, out));
+        }
         for j in 0..ny {
             inl += self.fx[g.xface(0, j)];
             out += self.fx[g.xface(nx, j)];
