@@ -54,6 +54,21 @@ pub struct StepInfo {
     pub bridging_changes: u64,
 }
 
+/// The settled bank and the suspension (docs/guide.md "Bank metrics").
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
+pub struct Bank {
+    /// Area of the cells with C >= `output.bank_threshold` C_max over the channel's.
+    pub area_fraction: f64,
+    /// The largest distance of a bank cell's far side from the inlet edge (the first inlet
+    /// segment's, else the left edge) over the channel's extent across that edge.
+    pub length_fraction: f64,
+    /// The highest column of bank cells standing on the floor [m].
+    pub height_max_m: f64,
+    /// Area of the cells with `output.suspended_threshold` <= C below the bank's over the
+    /// channel's.
+    pub suspended_area_fraction: f64,
+}
+
 /// Largest number of stages of the transport's SSPRK(s,2) (`numerics.stages`).
 pub const MAX_STAGES: usize = 16;
 
@@ -329,9 +344,45 @@ impl<'s> Simulation<'s> {
             &mut self.work.extent,
             &mut self.work.reach,
         );
-        if self.boundary.is_some() {
-            // Segments can feed any boundary cell: the bound is taken over every cell.
-            self.work.reach.fill((0, g.nx));
+        if let Some(b) = &self.boundary {
+            // The cells within d faces of a segment face that brings particles can hold them
+            // during the step, as those near the whole-edge inlet do.
+            let d = self.scene.numerics.stages - 1;
+            let (nx, ny) = (g.nx, g.ny);
+            let reach = &mut self.work.reach;
+            let mut widen = |j: usize, lo: usize, hi: usize| {
+                let r = &mut reach[j];
+                *r = if r.0 < r.1 {
+                    (r.0.min(lo), r.1.max(hi))
+                } else {
+                    (lo, hi)
+                };
+            };
+            for (k, f) in b.faces.iter().enumerate() {
+                if !(f.inlet && b.c_in[k] > 0.0) {
+                    continue;
+                }
+                let (i, j) = (f.cell % nx, f.cell / nx);
+                if f.y_face {
+                    let rows = if f.sign > 0.0 {
+                        0..d.min(ny)
+                    } else {
+                        ny - d.min(ny)..ny
+                    };
+                    for jj in rows {
+                        widen(jj, i.saturating_sub(d), (i + d + 1).min(nx));
+                    }
+                } else {
+                    let (lo, hi) = if f.sign > 0.0 {
+                        (0, d.min(nx))
+                    } else {
+                        (nx - d.min(nx), nx)
+                    };
+                    for jj in j.saturating_sub(d)..(j + d + 1).min(ny) {
+                        widen(jj, lo, hi);
+                    }
+                }
+            }
         }
         let settle =
             (!self.channel.settle_coef.is_empty()).then_some(&self.channel.settle_coef[..]);
@@ -662,6 +713,62 @@ impl<'s> Simulation<'s> {
             }
         }
         n as f64 / g.cells() as f64
+    }
+
+    /// The settled bank and the suspension now (docs/guide.md "Bank metrics").
+    pub fn bank(&self) -> Bank {
+        let g = &self.grid;
+        let sc = self.scene;
+        let (nx, ny) = (g.nx, g.ny);
+        let bank_c = sc.output.bank_threshold * sc.particles.max_concentration;
+        let susp_c = sc.output.suspended_threshold;
+        let c = &self.state.c;
+        let (mut bank, mut susp) = (0usize, 0usize);
+        for &v in c {
+            if v >= bank_c {
+                bank += 1;
+            } else if v >= susp_c {
+                susp += 1;
+            }
+        }
+        // The edge the slurry enters from: the first inlet segment's, else the left edge.
+        let edge = self
+            .scene
+            .injection
+            .inlets
+            .first()
+            .map_or(crate::scene::Edge::Left, |s| s.edge);
+        let mut far = 0usize;
+        for j in 0..ny {
+            for i in 0..nx {
+                if c[j * nx + i] >= bank_c {
+                    let d = match edge {
+                        crate::scene::Edge::Left => i + 1,
+                        crate::scene::Edge::Right => nx - i,
+                        crate::scene::Edge::Bottom => j + 1,
+                        crate::scene::Edge::Top => ny - j,
+                    };
+                    far = far.max(d);
+                }
+            }
+        }
+        let across = match edge {
+            crate::scene::Edge::Left | crate::scene::Edge::Right => nx,
+            _ => ny,
+        };
+        // Per column, the bank cells contiguous from the floor.
+        let mut tallest = 0usize;
+        for i in 0..nx {
+            let n = (0..ny).take_while(|&j| c[j * nx + i] >= bank_c).count();
+            tallest = tallest.max(n);
+        }
+        let cells = g.cells() as f64;
+        Bank {
+            area_fraction: bank as f64 / cells,
+            length_fraction: far as f64 / across as f64,
+            height_max_m: tallest as f64 * g.dy * self.scales.length,
+            suspended_area_fraction: susp as f64 / cells,
+        }
     }
 
     /// Fraction of cells at C_max (within 1e-9 relative).

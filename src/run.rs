@@ -59,7 +59,7 @@ pub struct RunOptions {
     pub max_memory: Option<u64>,
 }
 
-const CSV_HEADER: &str = "t_s,dt_s,pressure_drop,injected,stored,outflow,mass_error,solver_residual,solver_iterations,solver_s,bridging_changes\n";
+const CSV_HEADER: &str = "t_s,dt_s,pressure_drop,injected,stored,outflow,mass_error,solver_residual,solver_iterations,solver_s,bridging_changes,bank_area_fraction,bank_length_fraction,bank_height_m,suspended_area_fraction\n";
 
 /// Where the time loop's outputs go, and what a checkpoint needs beside the state.
 struct Recorder<'a> {
@@ -105,7 +105,7 @@ impl Observer for Recorder<'_> {
         );
         // The residual is empty on steps that reused the last pressure (numerics.pressure_tol).
         let _ = match s.solve {
-            Some(st) => writeln!(
+            Some(st) => write!(
                 self.csv,
                 "{:.3e},{},{:.3e},{}",
                 st.relative_residual,
@@ -113,8 +113,14 @@ impl Observer for Recorder<'_> {
                 st.setup_s + st.solve_s,
                 s.bridging_changes
             ),
-            None => writeln!(self.csv, ",0,{:.3e},{}", 0.0, s.bridging_changes),
+            None => write!(self.csv, ",0,{:.3e},{}", 0.0, s.bridging_changes),
         };
+        let b = sim.bank();
+        let _ = writeln!(
+            self.csv,
+            ",{:.6e},{:.6e},{:.6e},{:.6e}",
+            b.area_fraction, b.length_fraction, b.height_max_m, b.suspended_area_fraction
+        );
         if !s.pressure_drop.is_finite() {
             return Err(Error::Run {
                 time: s.time,
@@ -248,6 +254,15 @@ impl Recorder<'_> {
                 write_map(sim, summary, &tmp)?;
                 files.push((png, std::fs::read(&tmp).map_err(|e| Error::io(&tmp, e))?));
                 let _ = std::fs::remove_file(&tmp);
+                if status == Status::Completed {
+                    let tmp = dir.work().join(".bank.png");
+                    write_bank_plot(sim, &self.csv, &tmp)?;
+                    files.push((
+                        "bank.png",
+                        std::fs::read(&tmp).map_err(|e| Error::io(&tmp, e))?,
+                    ));
+                    let _ = std::fs::remove_file(&tmp);
+                }
             }
         }
         let names = files
@@ -258,6 +273,62 @@ impl Recorder<'_> {
         dir.publish(&files)?;
         Ok(names)
     }
+}
+
+/// The bank metrics of the time series against time [s] (columns 12 to 15 of timeseries.csv).
+fn write_bank_plot(sim: &Simulation<'_>, csv: &str, path: &Path) -> Result<()> {
+    let h = sim.scales.height;
+    let mut series: Vec<plot::Series> = [
+        "bank area fraction",
+        "bank length fraction",
+        "bank height / H",
+        "suspended area fraction",
+    ]
+    .iter()
+    .map(|n| plot::Series {
+        name: n.to_string(),
+        points: Vec::new(),
+        labels: Vec::new(),
+    })
+    .collect();
+    // At most about 500 points a curve: every step would draw thousands of markers.
+    let rows = csv.lines().count().saturating_sub(1);
+    let every = rows.div_ceil(500).max(1);
+    for (n, line) in csv.lines().skip(1).enumerate() {
+        if n % every != 0 && n + 1 != rows {
+            continue;
+        }
+        let v: Vec<f64> = line
+            .split(',')
+            .map(|f| f.parse().unwrap_or(f64::NAN))
+            .collect();
+        if v.len() < 15 {
+            continue;
+        }
+        // Columns 11..=14: bank area, bank length, bank height [m], suspended area.
+        for (k, s) in series.iter_mut().enumerate() {
+            let y = if k == 2 { v[13] / h } else { v[11 + k] };
+            s.points.push((v[0], y));
+        }
+    }
+    let bank = sim.bank();
+    plot::write_line_plot(
+        &format!(
+            "{}: settled bank and suspension; bank height {:.3} m at t = {:.1} s",
+            if sim.scene.name.is_empty() {
+                "scene"
+            } else {
+                &sim.scene.name
+            },
+            bank.height_max_m,
+            sim.state.time * sim.scales.time
+        ),
+        "t [s]",
+        "fraction [-]",
+        &series,
+        (false, false),
+        path,
+    )
 }
 
 /// The concentration map with the status and Delta p in the title.

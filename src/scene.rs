@@ -303,9 +303,17 @@ pub struct OutputSpec {
     /// Write ParaView fields every this many steps (0: only at the end).
     #[param(default = 0, unit = "steps")]
     pub vtk_every: usize,
-    /// Write the PNG concentration map.
+    /// Write the PNG concentration map (and bank.png, the bank metrics against time).
     #[param(default = true)]
     pub png: bool,
+    /// A cell belongs to the settled bank when C >= this times `particles.max_concentration`.
+    #[param(default = 0.9, unit = "-", above = 0.0, max = 1.0)]
+    pub bank_threshold: f64,
+    /// A cell holds suspension when this <= C < the bank threshold. The default, 0.005, is a
+    /// tenth of the smallest injected concentration of the bundled scenes (0.05): dilute slurry
+    /// counts, the transport front's numerical tail below a tenth of the slurry does not.
+    #[param(default = 0.005, unit = "-", above = 0.0, below = 1.0)]
+    pub suspended_threshold: f64,
 }
 
 /// A complete scene: the top-level sections of a scene file.

@@ -79,8 +79,11 @@ pub struct Boundary {
     pub c_in: Vec<f64>,
     /// Per face, the Dirichlet value of the pressure deviation p' on outlets (0 on inlets).
     pub p_out: Vec<f64>,
-    /// Times at which some inlet's rate or concentration changes (nondimensional, > 0).
+    /// Times at which some inlet's rate or concentration changes [s], > 0.
     pub breakpoints: Vec<f64>,
+    /// Per row, the concentration beyond the left edge that the reconstruction of the first
+    /// column reads: the inlet's where a left inlet face carries particles, else 0.
+    pub ghost_left: Vec<f64>,
     inlets: Vec<Stages>,
     /// The segments as snapped to faces.
     pub report: Vec<SegmentReport>,
@@ -88,6 +91,8 @@ pub struct Boundary {
     /// aperture-weighted length [m^2] (for the velocity scale).
     pub rate_si: f64,
     pub inlet_area_si: f64,
+    /// Cells per row.
+    nx: usize,
 }
 
 impl Boundary {
@@ -137,10 +142,12 @@ impl Boundary {
             c_in: Vec::new(),
             p_out: Vec::new(),
             breakpoints: Vec::new(),
+            ghost_left: vec![0.0; ny],
             inlets: Vec::new(),
             report: Vec::new(),
             rate_si: 0.0,
             inlet_area_si: 0.0,
+            nx,
         };
         let w0 = sc.channel.width_scale;
         for (s, seg) in inj.inlets.iter().enumerate() {
@@ -251,11 +258,14 @@ impl Boundary {
         for (k, f) in self.faces.iter().enumerate() {
             if f.inlet {
                 let st = &self.inlets[f.segment];
+                // A stage starts at its time: the run lands there, up to the round-off of the
+                // nondimensional time.
+                let now = t_si + 1e-9 * t_si.abs().max(1e-3);
                 let row = st
                     .rows
                     .iter()
                     .rev()
-                    .find(|r| r.0 <= t_si)
+                    .find(|r| r.0 <= now)
                     .unwrap_or(&st.rows[0]);
                 let rate = if row.1.is_nan() { default_rate } else { row.1 };
                 self.q_in[k] = rate * f.share / flux_scale;
@@ -264,6 +274,9 @@ impl Boundary {
                 } else {
                     0.0
                 };
+                if !f.y_face && f.sign > 0.0 {
+                    self.ghost_left[f.cell / self.nx] = self.c_in[k];
+                }
             } else {
                 self.p_out[k] = sc.outlets[f.segment].pressure / pressure_scale;
             }

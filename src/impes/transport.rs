@@ -237,8 +237,9 @@ impl Transport {
                 // The interior loop apart, so that it vectorises.
                 let (sa, sb) = (fa - 1, fi);
                 if sa == 0 {
+                    let ghost = s.boundary.map_or(s.c_in, |b| b.ghost_left[j]);
                     sx[0] = if nx > 1 {
-                        slope(cr[0] - s.c_in, cr[1] - cr[0])
+                        slope(cr[0] - ghost, cr[1] - cr[0])
                     } else {
                         0.0
                     };

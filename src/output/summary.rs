@@ -130,6 +130,18 @@ pub struct Summary {
     pub bridging_changes: ChangeReport,
     /// Fraction of cells at C_max.
     pub packed_area_fraction: f64,
+    /// Fraction of the area in the settled bank (C >= `output.bank_threshold` C_max).
+    pub bank_area_fraction: f64,
+    /// The bank's largest distance from the inlet edge over the channel's extent.
+    pub bank_length_fraction: f64,
+    /// The highest column of bank cells standing on the floor [m].
+    pub bank_height_max: f64,
+    /// Fraction of the area holding suspension (`output.suspended_threshold` <= C below the
+    /// bank's).
+    pub suspended_area_fraction: f64,
+    /// The inlet and outlet segments as snapped to faces (absent without segments).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub segments: Option<Vec<crate::impes::SegmentReport>>,
     /// Flux scalings by the packing limiter.
     pub limited_fluxes: usize,
     /// Mesh.
@@ -211,6 +223,7 @@ pub struct ErrorEstimate {
 impl Summary {
     /// Summary of a finished run.
     pub fn of(sim: &Simulation<'_>, wall_time_s: f64) -> Self {
+        let bank = sim.bank();
         let dp = sim.pressure_drop();
         let n = sim.state.c.len() as f64;
         Summary {
@@ -257,6 +270,11 @@ impl Summary {
             bridged_area_fraction: sim.bridged_area_fraction(),
             bridging_changes: sim.bridging_changes(),
             packed_area_fraction: sim.packed_area_fraction(),
+            bank_area_fraction: bank.area_fraction,
+            bank_length_fraction: bank.length_fraction,
+            bank_height_max: bank.height_max_m,
+            suspended_area_fraction: bank.suspended_area_fraction,
+            segments: sim.boundary.as_ref().map(|b| b.report.clone()),
             limited_fluxes: sim.stats.limited_fluxes,
             grid: [sim.grid.nx, sim.grid.ny],
             end_time_s: sim.state.time * sim.scales.time,
