@@ -340,13 +340,20 @@ fn write_map(sim: &Simulation<'_>, summary: &Summary, path: &Path) -> Result<()>
     };
     let map = plot::FieldMap {
         title: format!(
-            "{status}{}: C at t = {:.1} min;  Δp = {:.2} (dimensionless) = {:.4e} Pa",
+            "{status}{}: C at t = {};  Δp = {:.2} (dimensionless) = {:.4e} Pa",
             if sim.scene.name.is_empty() {
                 "scene"
             } else {
                 &sim.scene.name
             },
-            sim.state.time * sc.time / 60.0,
+            {
+                let t = sim.state.time * sc.time;
+                if t < 120.0 {
+                    format!("{t:.1} s")
+                } else {
+                    format!("{:.1} min", t / 60.0)
+                }
+            },
             summary.pressure_drop.dimensionless,
             summary.pressure_drop.pa
         ),

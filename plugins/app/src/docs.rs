@@ -134,6 +134,16 @@ fn section(s: &mut String, prefix: &str, p: &ParamInfo) {
                 section(s, &path, f);
             }
         }
+        ParamType::Array(inner) => {
+            if let ParamType::Table(fields) = inner() {
+                let _ = write!(
+                    s,
+                    "\n#### `[[{path}]]`\n\n{} (optional; each entry a table).\n\n",
+                    p.doc.trim_end_matches('.')
+                );
+                s.push_str(&params::markdown_table(&format!("{path}[]"), fields));
+            }
+        }
         ParamType::Closure(k) => {
             let default = p.default_text();
             let _ = write!(
