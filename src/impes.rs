@@ -432,6 +432,7 @@ impl<'s> Simulation<'s> {
         let c_in = self.inlet_concentration();
         let dt = self.time_step(c_in, dt_max)?;
         self.advance(dt, c_in)?;
+        self.erode(dt);
         self.stats.times.transport += t0.elapsed().as_secs_f64();
         self.state.time += dt;
         self.state.step += 1;
@@ -713,6 +714,78 @@ impl<'s> Simulation<'s> {
             }
         }
         n as f64 / g.cells() as f64
+    }
+
+    /// Erosion of the bank's surface over the step `dt` (docs/model.md "Erosion"), split from
+    /// the transport: on every y-face with a bank cell below and a cell outside the bank above,
+    /// the bed shear stress of the gap flow above, tau = 6 mu |u| / w, gives the erosion law's
+    /// pick-up rate E, and the particle volume E (bed area dx w) dt moves from the cell below to
+    /// the one above, at most what the one below holds and what the one above can take. Moves
+    /// particles between cells only, so the mass balance is untouched.
+    fn erode(&mut self, dt: f64) {
+        let sc = self.scene;
+        if sc.erosion.is_none() {
+            return;
+        }
+        let g = &self.grid;
+        let (nx, ny) = (g.nx, g.ny);
+        let cmax = sc.particles.max_concentration;
+        let bank_c = sc.output.bank_threshold * cmax;
+        let s = &self.scales;
+        let c = &self.state.c;
+        let (qx, qy, wx, wy) = (
+            &self.state.qx,
+            &self.state.qy,
+            &self.channel.wx,
+            &self.channel.wy,
+        );
+        // (cell below, cell above, bed shear stress [Pa], face aperture).
+        let mut beds: Vec<(usize, usize, f64, f64)> = Vec::new();
+        for j in 1..ny {
+            for i in 0..nx {
+                let (lo, hi) = ((j - 1) * nx + i, j * nx + i);
+                if c[lo] >= bank_c && c[hi] < bank_c {
+                    let ux = 0.5
+                        * (qx[g.xface(i, j)] / wx[g.xface(i, j)]
+                            + qx[g.xface(i + 1, j)] / wx[g.xface(i + 1, j)])
+                        / g.dy;
+                    let uy = 0.5
+                        * (qy[g.yface(i, j)] / wy[g.yface(i, j)]
+                            + qy[g.yface(i, j + 1)] / wy[g.yface(i, j + 1)])
+                        / g.dx;
+                    let speed = ux.hypot(uy) * s.velocity;
+                    let gap = self.channel.w[hi] * s.width_scale;
+                    let tau = 6.0 * sc.fluid.viscosity * speed / gap;
+                    beds.push((lo, hi, tau, wy[g.yface(i, j)]));
+                }
+            }
+        }
+        if beds.is_empty() {
+            return;
+        }
+        let tau: Vec<f64> = beds.iter().map(|b| b.2).collect();
+        let mut e = vec![0.0; beds.len()];
+        let ctx = crate::closures::erosion::ErosionContext {
+            diameter: sc.particles.diameter,
+            particle_density: sc.particles.density,
+            fluid_density: sc.fluid.density,
+            fluid_viscosity: sc.fluid.viscosity,
+            gravity: sc.numerics.gravity,
+        };
+        sc.erosion.pickup(&ctx, &tau, &mut e);
+        let a = g.area();
+        for (&(lo, hi, _, wf), &rate) in beds.iter().zip(&e) {
+            // Particle volume in units of L^2 w0: E [m/s] dx w_f dt (L / U) / L.
+            let want = rate * g.dx * wf * dt / s.velocity;
+            let m = &mut self.state.m;
+            let room = (self.channel.cap[hi] - m[hi]).max(0.0) * a;
+            let moved = want.min(m[lo] * a).min(room).max(0.0);
+            m[lo] -= moved / a;
+            m[hi] += moved / a;
+            for k in [lo, hi] {
+                self.state.c[k] = (m[k] / self.channel.w[k]).min(cmax);
+            }
+        }
     }
 
     /// The settled bank and the suspension now (docs/guide.md "Bank metrics").

@@ -21,6 +21,8 @@ pub enum Kind {
     Packing,
     /// Leak-off law ([`crate::closures::leakoff::LeakOff`]).
     Leakoff,
+    /// Erosion of the settled bank ([`crate::closures::erosion::Erosion`]).
+    Erosion,
     /// Krylov or direct solver of the pressure equation ([`crate::linsolve::LinearSolverSpec`]).
     LinearSolver,
     /// Preconditioner for Krylov solvers ([`crate::linsolve::PreconditionerSpec`]).
@@ -29,13 +31,14 @@ pub enum Kind {
 
 impl Kind {
     /// Every kind, in listing order.
-    pub const ALL: [Kind; 8] = [
+    pub const ALL: [Kind; 9] = [
         Kind::Width,
         Kind::Bridging,
         Kind::Settling,
         Kind::Rheology,
         Kind::Packing,
         Kind::Leakoff,
+        Kind::Erosion,
         Kind::LinearSolver,
         Kind::Preconditioner,
     ];
@@ -49,6 +52,7 @@ impl Kind {
             Kind::Rheology => "rheology",
             Kind::Packing => "packing",
             Kind::Leakoff => "leakoff",
+            Kind::Erosion => "erosion",
             Kind::LinearSolver => "linear_solver",
             Kind::Preconditioner => "preconditioner",
         }
@@ -70,7 +74,7 @@ impl Kind {
 
     /// Deserialises `table` as this kind (through typetag) and serialises it back.
     pub fn roundtrip(self, table: toml::Table) -> Result<toml::Table, String> {
-        use crate::closures::{bridging, leakoff, packing, rheology, settling, width};
+        use crate::closures::{bridging, erosion, leakoff, packing, rheology, settling, width};
         use crate::linsolve;
         fn rt<T: ?Sized>(table: toml::Table) -> Result<toml::Table, String>
         where
@@ -88,6 +92,7 @@ impl Kind {
             Kind::Rheology => rt::<dyn rheology::Rheology>(table),
             Kind::Packing => rt::<dyn packing::PackedBed>(table),
             Kind::Leakoff => rt::<dyn leakoff::LeakOff>(table),
+            Kind::Erosion => rt::<dyn erosion::Erosion>(table),
             Kind::LinearSolver => rt::<dyn linsolve::LinearSolverSpec>(table),
             Kind::Preconditioner => rt::<dyn linsolve::PreconditionerSpec>(table),
         }

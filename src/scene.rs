@@ -6,6 +6,7 @@
 use std::path::{Path, PathBuf};
 
 use crate::closures::bridging::{BridgingCriterion, Kinematic};
+use crate::closures::erosion::{Erosion, NoErosion};
 use crate::closures::leakoff::{LeakOff, NoLeakOff};
 use crate::closures::packing::{KozenyCarman, PackedBed};
 use crate::closures::rheology::{Krieger, Rheology};
@@ -354,6 +355,9 @@ pub struct Scene {
     /// Leak-off through the walls.
     #[param(default = Box::new(NoLeakOff::default()))]
     pub leakoff: Box<dyn LeakOff>,
+    /// Erosion of the settled bank by the flow over it (none in the paper).
+    #[param(default = Box::new(NoErosion::default()))]
+    pub erosion: Box<dyn Erosion>,
     /// Outlet segments instead of the whole right edge (`[[outlets]]`); every boundary face
     /// that is neither an inlet nor an outlet is a wall.
     #[param(default = Vec::new())]
@@ -486,6 +490,7 @@ impl Scene {
         self.rheology.prepare().map_err(|e| e.within("rheology"))?;
         self.packing.prepare().map_err(|e| e.within("packing"))?;
         self.leakoff.prepare().map_err(|e| e.within("leakoff"))?;
+        self.erosion.prepare().map_err(|e| e.within("erosion"))?;
         self.linear_solver
             .prepare()
             .map_err(|e| e.within("linear_solver"))?;

@@ -322,3 +322,36 @@ fn criteria_read_only_what_they_declare() {
         }
     }
 }
+
+/// Shields with van Rijn's pick-up, by hand for 30/50 sand in water (d = 0.45 mm, 2550 kg/m^3):
+/// (rho_p - rho) g d = 1550 * 9.81 * 4.5e-4 = 6.842475 Pa, so tau_c = 0.047 of it = 0.321596 Pa
+/// (and just below it) gives nothing and tau = 2 tau_c (T = 1) gives E = 0.00033 D*^0.3 sqrt(1.55 * 9.81 * 4.5e-4)
+/// with D* = 4.5e-4 (1.55 * 9.81 / 1e-12)^(1/3) = 11.1484; then E grows like T^1.5.
+#[test]
+fn shields_pickup_by_hand() {
+    use proppant::closures::erosion::{Erosion, ErosionContext, Shields};
+    let ctx = ErosionContext {
+        diameter: 4.5e-4,
+        particle_density: 2550.0,
+        fluid_density: 1000.0,
+        fluid_viscosity: 1e-3,
+        gravity: 9.81,
+    };
+    let tc = 0.047 * 1550.0 * 9.81 * 4.5e-4;
+    let mut e = [0.0; 4];
+    Shields::default().pickup(&ctx, &[0.0, 0.999 * tc, 2.0 * tc, 5.0 * tc], &mut e);
+    let dstar: f64 = 4.5e-4 * (1.55f64 * 9.81 / 1e-12).cbrt();
+    assert!((dstar - 11.1484).abs() < 1e-4, "{dstar}");
+    let e1 = 0.00033 * dstar.powf(0.3) * (1.55f64 * 9.81 * 4.5e-4).sqrt();
+    assert_eq!((e[0], e[1]), (0.0, 0.0));
+    assert!((e[2] - e1).abs() < 1e-15, "{} {e1}", e[2]);
+    // T = 4: 4^1.5 = 8 times T = 1.
+    assert!((e[3] - 8.0 * e1).abs() < 1e-14, "{}", e[3]);
+    // Neutral particles form no bed.
+    let neutral = ErosionContext {
+        particle_density: 1000.0,
+        ..ctx
+    };
+    Shields::default().pickup(&neutral, &[1.0], &mut e[..1]);
+    assert_eq!(e[0], 0.0);
+}

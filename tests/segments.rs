@@ -384,3 +384,39 @@ fn a_scene_without_segments_is_unchanged() {
     assert!(now == want.trim_end(), "the time series changed");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Erosion moves particles off the bank into the flow above it and nothing else: with a low
+/// critical Shields number more of the slot holds suspension and the bank is no larger than
+/// without erosion, the particle mass still balances to round-off, and C stays in [0, C_max].
+#[test]
+fn erosion_thins_the_bank_and_conserves_mass() {
+    let seg = "[[injection.inlets]]\nedge = \"left\"\nfrom = 0.0\nto = 0.1\nrate = 3e-4\n\
+               [[outlets]]\nedge = \"right\"\nfrom = 0.2\nto = 0.3048\n";
+    let run = |sets: &[&str]| {
+        let sc = slot(seg, sets).unwrap();
+        let mut sim = Simulation::new(&sc).unwrap();
+        sim.run(&mut Quiet).unwrap();
+        let m = sim.state.mass;
+        assert!(m.relative_error().abs() < 1e-12, "{sets:?}: {m:?}");
+        let cmax = sc.particles.max_concentration;
+        assert!(sim.state.c.iter().all(|&c| (0.0..=cmax).contains(&c)));
+        sim.bank()
+    };
+    // Richardson-Zaki's hindrance (the default of `stokes`) lets no cell reach 0.9 C_max in
+    // this time.
+    let kept = run(&["settling.hindrance=exponential", "injection.duration=15"]);
+    let eroded = run(&[
+        "settling.hindrance=exponential",
+        "injection.duration=15",
+        "erosion.type=shields",
+        "erosion.critical_shields=0.002",
+        "erosion.coefficient=0.01",
+    ]);
+    assert!(kept.area_fraction > 0.0, "{kept:?}");
+    // Picked-up particles join the suspension; the bank does not grow from them.
+    assert!(
+        eroded.suspended_area_fraction > kept.suspended_area_fraction
+            && eroded.area_fraction <= kept.area_fraction,
+        "{kept:?} {eroded:?}"
+    );
+}

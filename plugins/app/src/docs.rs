@@ -34,6 +34,9 @@ fn kind_intro(k: Kind) -> &'static str {
         Kind::Leakoff => {
             "The fluid velocity v_l lost through each wall (docs/model.md \"Leak-off\")."
         }
+        Kind::Erosion => {
+            "The pick-up of particles from the settled bank's surface by the flow over it (docs/model.md \"Erosion\")."
+        }
         Kind::LinearSolver => {
             "The solver of the pressure equation, a symmetric positive definite five-point system (guide.md \"Choosing a linear solver\")."
         }
