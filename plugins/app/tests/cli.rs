@@ -677,3 +677,51 @@ fn paper_table_has_four_rows() {
     assert_eq!(t[0].standard, 89.15);
     assert_eq!(t[2].standard, 327.96);
 }
+
+/// The slot test and the field example run as shipped: the slot in seconds, with the bank
+/// metrics in the summary (a floor bank of about 0.137 m: the injected 7.9e-4 m^3 of sand at
+/// C_max = 0.62 fill 45% of the slot) and in every row of the time series, and bank.png; the
+/// segments reported as snapped.
+#[test]
+fn slot_and_field_scenes_run() {
+    let root = common::root();
+    let out = std::env::temp_dir().join(format!("proppant-slot-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let slot = root.join("examples/scenes/slot-chun2020.toml");
+    cli(&[
+        "run",
+        slot.to_str().unwrap(),
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ])
+    .unwrap();
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["status"], "completed");
+    let h = s["bank_height_max"].as_f64().unwrap();
+    assert!((0.12..0.16).contains(&h), "bank height {h}");
+    assert!(s["bank_area_fraction"].as_f64().unwrap() > 0.3);
+    assert!(s["mass_balance"]["relative_error"].as_f64().unwrap().abs() < 1e-12);
+    assert_eq!(s["segments"].as_array().unwrap().len(), 4);
+    let ts = std::fs::read_to_string(out.join("timeseries.csv")).unwrap();
+    let header: Vec<&str> = ts.lines().next().unwrap().split(',').collect();
+    assert_eq!(
+        &header[11..],
+        [
+            "bank_area_fraction",
+            "bank_length_fraction",
+            "bank_height_m",
+            "suspended_area_fraction"
+        ]
+    );
+    assert!(
+        ts.lines()
+            .skip(1)
+            .all(|l| l.split(',').count() == header.len())
+    );
+    assert!(out.join("bank.png").is_file());
+    let field = root.join("examples/scenes/field-perforations.toml");
+    cli(&["check", field.to_str().unwrap()]).unwrap();
+    let _ = std::fs::remove_dir_all(&out);
+}

@@ -192,6 +192,18 @@ fn readme_is_short() {
     );
 }
 
+/// Merges `frag` into `base`, table by table.
+fn merge(base: &mut toml::Table, frag: toml::Table) {
+    for (k, v) in frag {
+        match (base.get_mut(&k), v) {
+            (Some(toml::Value::Table(b)), toml::Value::Table(f)) => merge(b, f),
+            (_, v) => {
+                base.insert(k, v);
+            }
+        }
+    }
+}
+
 /// Every TOML block of the README and docs/ is a valid scene: a whole one (it has `[grid]`) as
 /// it stands, a fragment (a closure section, say) merged into tests/scenes/base.toml. So the
 /// annotated scenes a reader copies stay valid as the keys change.
@@ -225,9 +237,21 @@ fn scenes_in_the_docs_are_valid() {
                         continue;
                     }
                 };
-                for (k, v) in frag {
-                    base.insert(k, v);
+                // Segments go into the slot scene (without its own).
+                if frag.contains_key("outlets")
+                    || frag
+                        .get("injection")
+                        .and_then(|i| i.get("inlets"))
+                        .is_some()
+                {
+                    let slot = root.join("examples/scenes/slot-chun2020.toml");
+                    base = std::fs::read_to_string(slot).unwrap().parse().unwrap();
+                    base.remove("outlets");
+                    if let Some(toml::Value::Table(inj)) = base.get_mut("injection") {
+                        inj.remove("inlets");
+                    }
                 }
+                merge(&mut base, frag);
                 toml::to_string(&base).unwrap()
             };
             checked += 1;
