@@ -169,6 +169,48 @@ enum Command {
         #[arg(long, default_value = "out/bench")]
         out: PathBuf,
     },
+    /// Run a parameter sweep: every point of a sweep file's axes, N at a time or as a Slurm
+    /// job array; rerun, it keeps the completed points and runs the rest.
+    Sweep {
+        /// Sweep file (TOML): `scenes`, `[axes]`, `mode`, `[set]` (docs/guide.md "Sweeps").
+        file: PathBuf,
+        /// Output folder: runs/<id>/ per point, sweep.csv, sweep.png.
+        #[arg(long, default_value = "out/sweep")]
+        out: PathBuf,
+        /// Runs at once (default: the cores).
+        #[arg(long)]
+        jobs: Option<usize>,
+        /// Override a value in every point.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        sets: Vec<String>,
+        /// Run nothing: build sweep.csv and sweep.png from the finished points and list the
+        /// missing and failed ones.
+        #[arg(long, conflicts_with = "slurm")]
+        collect: bool,
+        /// Submit the points not completed as a Slurm job array (sbatch) instead of running them.
+        #[arg(long)]
+        slurm: bool,
+        /// Slurm partition.
+        #[arg(long, requires = "slurm")]
+        partition: Option<String>,
+        /// Slurm time limit per task, HH:MM:SS.
+        #[arg(long, requires = "slurm")]
+        time: Option<String>,
+        /// Slurm array tasks at once.
+        #[arg(long, requires = "slurm")]
+        max_parallel: Option<usize>,
+        /// A further #SBATCH argument, e.g. --slurm-arg=--account=abc (repeatable).
+        #[arg(long = "slurm-arg", requires = "slurm", allow_hyphen_values = true)]
+        slurm_args: Vec<String>,
+    },
+    /// One point of a submitted sweep (what each Slurm array task runs).
+    #[command(hide = true)]
+    SweepTask {
+        /// The sweep's output folder (it holds manifest.json).
+        dir: PathBuf,
+        /// The point's index in the manifest (SLURM_ARRAY_TASK_ID).
+        index: usize,
+    },
     /// Run the paper's eight scenes and print Table 1 beside the paper's values.
     Paper {
         /// The paper's 301 x 101 mesh (default: 150 x 50).
@@ -397,6 +439,39 @@ fn dispatch(cli: Cli) -> anyhow::Result<String> {
         Some(Command::List { markdown: true, .. }) => Ok(crate::docs::closures_markdown()),
         Some(Command::List { kind, json, .. }) => list(kind.as_deref(), json),
         Some(Command::Docs { dir, check }) => crate::docs::run(&dir, check),
+        Some(Command::Sweep {
+            file,
+            out,
+            jobs,
+            sets,
+            collect,
+            slurm,
+            partition,
+            time,
+            max_parallel,
+            slurm_args,
+        }) => {
+            if collect {
+                crate::sweep::collect(&file, &out, &sets)
+            } else if slurm {
+                crate::sweep::submit(
+                    &file,
+                    &out,
+                    &sets,
+                    &crate::sweep::Slurm {
+                        partition,
+                        time,
+                        max_parallel,
+                        args: slurm_args,
+                    },
+                )
+            } else {
+                let jobs = jobs
+                    .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+                crate::sweep::run(&file, &out, jobs, &sets)
+            }
+        }
+        Some(Command::SweepTask { dir, index }) => crate::sweep::task(&dir, index),
         Some(Command::Check { scene, sets }) => {
             let sc = load_scene(&scene, &sets)?;
             Ok(format!(

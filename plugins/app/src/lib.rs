@@ -11,6 +11,7 @@ pub mod docs;
 pub mod paper;
 pub mod solvers;
 pub mod study;
+pub mod sweep;
 
 // One `use plugin_crate as _;` per crate under plugins/, written by build.rs.
 include!(concat!(env!("OUT_DIR"), "/plugins.rs"));

@@ -48,6 +48,7 @@ fn inputs<'a>(
             law,
         }),
         cmax,
+        boundary: None,
     }
 }
 
@@ -130,7 +131,8 @@ fn reach_bound_keeps_every_stage_nonnegative() {
                             let cy: Vec<f64> = y.iter().zip(&w).map(|(m, w)| m / w).collect();
                             t.fluxes(&inp, &cy);
                             let unknown = &mut vec![nx; ny];
-                            let (inl, outl) = t.stage(&g, &y, &cap, h, &mut out, unknown).unwrap();
+                            let (inl, outl) =
+                                t.stage(&g, &y, &cap, h, &mut out, unknown, None).unwrap();
                             let before: f64 = y.iter().sum();
                             let after: f64 = out.iter().sum();
                             let moved = h / g.area() * (inl - outl);
@@ -180,7 +182,7 @@ fn face_factor_is_attained() {
         let mut out = vec![0.0; 3];
         let middle = |t: &mut Transport, dt: f64, out: &mut Vec<f64>| {
             t.fluxes(&inp, &c);
-            let (inl, outl) = t.stage(&g, &c, &cap, dt, out, &mut [3]).unwrap();
+            let (inl, outl) = t.stage(&g, &c, &cap, dt, out, &mut [3], None).unwrap();
             let before: f64 = c.iter().sum();
             let after: f64 = out.iter().sum();
             (out[1], after - before - dt / g.area() * (inl - outl))
@@ -295,12 +297,14 @@ fn clear_fluid_skipping_is_exact() {
                         let mut out = vec![9.0; g.cells()];
                         let mut zero = vec![nx; ny];
                         t.fluxes(&inp, &dense);
-                        t.stage(&g, &dense, &cap, 0.01, &mut out, &mut zero)
+                        t.stage(&g, &dense, &cap, 0.01, &mut out, &mut zero, None)
                             .unwrap();
                         t.fluxes(&inp, &dense);
                         t.fluxes(&inp, &c);
                         let (fx, fy) = (t.fx.clone(), t.fy.clone());
-                        let io = t.stage(&g, &m, &cap, 0.01, &mut out, &mut zero).unwrap();
+                        let io = t
+                            .stage(&g, &m, &cap, 0.01, &mut out, &mut zero, None)
+                            .unwrap();
                         (fx, fy, out, io)
                     };
                     let (a, b) = (run(true), run(false));

@@ -1,0 +1,146 @@
+//! `proppant sweep`: a sweep reruns only its unfinished points (a deleted one, a failed one, an
+//! interrupted one resumed from its checkpoint to the same result), and bad sweep files fail
+//! before any run with a message naming the axis.
+
+#[path = "../../../tests/common/mod.rs"]
+mod common;
+use proppant_app as _;
+
+use std::path::{Path, PathBuf};
+
+use proppant_app::sweep;
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("proppant-sweep-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+/// (run id, status, dp) of sweep.csv.
+fn table(out: &Path) -> Vec<(String, String, String)> {
+    std::fs::read_to_string(out.join("sweep.csv"))
+        .unwrap()
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            (f[0].into(), f[4].into(), f[5].into())
+        })
+        .collect()
+}
+
+#[test]
+fn a_rerun_redoes_only_the_unfinished_points() {
+    let file = common::tests_dir().join("sweeps/small.toml");
+    let out = tmp("rerun");
+    let report = sweep::run(&file, &out, 2, &[]).unwrap();
+    assert!(
+        report.contains("4 point(s): 0 already completed, 4 run now"),
+        "{report}"
+    );
+    let first = table(&out);
+    assert_eq!(first.len(), 4);
+    assert!(first.iter().all(|r| r.1 == "completed"), "{first:?}");
+    // The standard criterion at b = 3 arrests far more than at b = 1: the points differ.
+    assert_ne!(first[0].2, first[2].2);
+    let runs = out.join("runs");
+    let kept = runs.join(&first[0].0).join("summary.json");
+    let kept_text = std::fs::read_to_string(&kept).unwrap();
+    // One point deleted, one failed, one interrupted with a checkpoint half-way.
+    std::fs::remove_dir_all(runs.join(&first[1].0)).unwrap();
+    let failed = runs.join(&first[2].0).join("summary.json");
+    let text = std::fs::read_to_string(&failed).unwrap();
+    std::fs::write(
+        &failed,
+        text.replace("\"status\": \"completed\"", "\"status\": \"failed\""),
+    )
+    .unwrap();
+    let (points, _) = sweep::points(&file, &[]).unwrap();
+    let p3 = &points[3];
+    let dir3 = runs.join(&p3.id);
+    std::fs::remove_dir_all(&dir3).unwrap();
+    let scene = proppant::scene::Scene::load(&p3.scene, &p3.sets).unwrap();
+    let e = proppant::run::run_scene(
+        &scene,
+        &proppant::run::RunOptions {
+            out: Some(dir3.clone()),
+            until: Some(1500.0),
+            ..Default::default()
+        },
+    )
+    .unwrap_err();
+    assert_eq!(e.exit_code(), 130, "{e}");
+    assert!(dir3.join("checkpoint.cbor").is_file());
+    let report = sweep::run(&file, &out, 2, &[]).unwrap();
+    assert!(
+        report.contains("4 point(s): 1 already completed, 3 run now"),
+        "{report}"
+    );
+    // The completed point was not run again; every point ends as the first time, the
+    // interrupted one resumed (bit for bit) rather than restarted.
+    assert_eq!(std::fs::read_to_string(&kept).unwrap(), kept_text);
+    assert_eq!(table(&out), first);
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir3.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["status"], "completed");
+    assert!(!dir3.join("checkpoint.cbor").exists());
+    // --collect reads the same table from the folders.
+    let collected = sweep::collect(&file, &out, &[]).unwrap();
+    assert!(
+        !collected.contains("missing") && !collected.contains("not completed"),
+        "{collected}"
+    );
+    assert_eq!(table(&out), first);
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+#[test]
+fn bad_sweep_files_fail_naming_the_axis() {
+    let dir = tmp("bad");
+    std::fs::create_dir_all(&dir).unwrap();
+    let scene = common::tests_dir().join("scenes/base.toml");
+    let head = format!("scenes = [{:?}]\n", scene.display().to_string());
+    for (body, want) in [
+        (
+            "[axis]\n\"bridging.factor\" = [2.0]\n",
+            "unknown field `axis`",
+        ),
+        (
+            "[axes]\n\"bridging.factor\" = []\n",
+            "axis `bridging.factor`: no values",
+        ),
+        (
+            "[axes]\n\"injection.concentration\" = [0.05, 0.9]\n",
+            "axis point injection.concentration = 0.9",
+        ),
+        ("[axes]\n\"bridging.factr\" = [2.0]\n", "bridging.factr"),
+        (
+            "mode = \"zip\"\n[axes]\n\"bridging.factor\" = [2.0, 3.0]\n\"grid.nx\" = [10]\n",
+            "axis `grid.nx`: 1 values, but `bridging.factor` has 2",
+        ),
+        (
+            "[axes]\n\"grid.nx\" = { from = 10, to = 20 }\n",
+            "axis `grid.nx`: `steps` must be a whole number >= 2",
+        ),
+        (
+            "mode = \"cross\"\n[axes]\n\"grid.nx\" = [10]\n",
+            "mode `cross`",
+        ),
+        ("[axes]\n", "`[axes]`: no axis"),
+    ] {
+        let f = dir.join("s.toml");
+        std::fs::write(&f, format!("{head}{body}")).unwrap();
+        let out = dir.join("out");
+        let err = sweep::run(&f, &out, 1, &[]).unwrap_err().to_string();
+        assert!(err.contains(want), "{body}\n  gave: {err}\n  want: {want}");
+        // Nothing ran.
+        assert!(
+            !out.join("runs").exists()
+                || std::fs::read_dir(out.join("runs"))
+                    .unwrap()
+                    .next()
+                    .is_none()
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
