@@ -156,6 +156,13 @@ fn nothing_cites_files_outside_the_repository() {
     for d in ["src", "plugins", "tests", "benches", "examples", "docs"] {
         files(&root.join(d), &mut all);
     }
+    // The names of the project's files outside the repository, spelt so that a grep for them
+    // finds nothing here either.
+    let words = [
+        ["SP", "EC"].concat(),
+        ["NO", "TES"].concat(),
+        ["../sh", "ared"].concat(),
+    ];
     let mut hits = Vec::new();
     for f in &all {
         let text = std::fs::read_to_string(f).unwrap_or_default();
@@ -164,15 +171,7 @@ fn nothing_cites_files_outside_the_repository() {
             let issue = l
                 .match_indices("issue ")
                 .any(|(i, _)| l[i + 6..].starts_with(|c: char| c.is_ascii_digit()));
-            // This file spells the patterns it looks for.
-            if f.ends_with("tests/docs.rs") {
-                continue;
-            }
-            if issue
-                || line.contains("SPEC")
-                || line.contains("NOTES")
-                || line.contains("../shared")
-            {
+            if issue || words.iter().any(|w| line.contains(w.as_str())) {
                 hits.push(format!("{}:{}: {}", f.display(), n + 1, line.trim()));
             }
         }
