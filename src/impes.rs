@@ -62,7 +62,7 @@ pub struct Bank {
     /// The largest distance of a bank cell's far side from the inlet edge (the first inlet
     /// segment's, else the left edge) over the channel's extent across that edge.
     pub length_fraction: f64,
-    /// The highest column of bank cells standing on the floor [m].
+    /// The highest column of bank cells standing on the floor \[m\].
     pub height_max_m: f64,
     /// Area of the cells with `output.suspended_threshold` <= C below the bank's over the
     /// channel's.

@@ -275,7 +275,7 @@ impl Recorder<'_> {
     }
 }
 
-/// The bank metrics of the time series against time [s] (columns 12 to 15 of timeseries.csv).
+/// The bank metrics of the time series against time \[s\] (columns 12 to 15 of timeseries.csv).
 fn write_bank_plot(sim: &Simulation<'_>, csv: &str, path: &Path) -> Result<()> {
     let h = sim.scales.height;
     let mut series: Vec<plot::Series> = [

@@ -64,19 +64,19 @@ pub struct Particles {
 crate::choice! {
     /// An edge of the channel (docs/guide.md "Inlets and outlets").
     pub enum Edge {
-        /// x = 0; positions along it are heights y [m].
+        /// x = 0; positions along it are heights y \[m\].
         Left = "left",
-        /// x = L; positions along it are heights y [m].
+        /// x = L; positions along it are heights y \[m\].
         Right = "right",
-        /// y = 0 (the floor); positions along it are distances x from the left edge [m].
+        /// y = 0 (the floor); positions along it are distances x from the left edge \[m\].
         Bottom = "bottom",
-        /// y = H; positions along it are distances x from the left edge [m].
+        /// y = H; positions along it are distances x from the left edge \[m\].
         Top = "top",
     }
 }
 
 impl Edge {
-    /// The edge's length [m] in a channel of length `l` and height `h`.
+    /// The edge's length \[m\] in a channel of length `l` and height `h`.
     pub fn length(self, l: f64, h: f64) -> f64 {
         match self {
             Edge::Left | Edge::Right => h,

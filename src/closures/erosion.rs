@@ -9,20 +9,9 @@ mod shields;
 pub use none::NoErosion;
 pub use shields::Shields;
 
-/// What an erosion law may need: the particles and the fluid, in SI units.
-#[derive(Debug, Clone, Copy)]
-pub struct ErosionContext {
-    /// Particle diameter d [m].
-    pub diameter: f64,
-    /// Particle density rho_p [kg/m^3].
-    pub particle_density: f64,
-    /// Fluid density rho [kg/m^3].
-    pub fluid_density: f64,
-    /// Fluid viscosity mu [Pa s].
-    pub fluid_viscosity: f64,
-    /// Gravitational acceleration g [m/s^2].
-    pub gravity: f64,
-}
+/// What an erosion law may need: the particles and the fluid, in SI units (the data a settling
+/// law gets).
+pub type ErosionContext = crate::closures::settling::SettlingContext;
 
 /// Erosion law: the pick-up rate of particles from the bank's surface under a bed shear stress.
 ///
@@ -65,7 +54,7 @@ pub struct ErosionContext {
 #[typetag::serde(tag = "type")]
 pub trait Erosion: Send + Sync + std::fmt::Debug {
     /// Writes the pick-up rate E [m/s] (particle volume per unit bed area and time) of every
-    /// bed face from its bed shear stress tau [Pa]. Must not allocate.
+    /// bed face from its bed shear stress tau \[Pa\]. Must not allocate.
     fn pickup(&self, ctx: &ErosionContext, tau: &[f64], out: &mut [f64]);
     /// True if nothing erodes: the integrator does not look for the bank's surface at all.
     fn is_none(&self) -> bool {

@@ -45,7 +45,7 @@ pub struct BoundaryFace {
 /// An inlet's rate and concentration in time.
 #[derive(Debug, Clone)]
 struct Stages {
-    /// (start [s], rate [m^3/s], concentration), by start time.
+    /// (start \[s\], rate [m^3/s], concentration), by start time.
     rows: Vec<(f64, f64, f64)>,
     /// Whether the concentration stops at the end of injection (a constant `rate`) or follows
     /// the schedule.
@@ -59,12 +59,12 @@ pub struct SegmentReport {
     pub kind: &'static str,
     /// Its edge.
     pub edge: &'static str,
-    /// The range along the edge its faces cover [m].
+    /// The range along the edge its faces cover \[m\].
     pub from_m: f64,
     pub to_m: f64,
     /// Its faces.
     pub faces: usize,
-    /// Inlets: the largest rate of the segment [m^3/s]; outlets: the pressure [Pa].
+    /// Inlets: the largest rate of the segment [m^3/s]; outlets: the pressure \[Pa\].
     pub value: f64,
 }
 
@@ -79,7 +79,7 @@ pub struct Boundary {
     pub c_in: Vec<f64>,
     /// Per face, the Dirichlet value of the pressure deviation p' on outlets (0 on inlets).
     pub p_out: Vec<f64>,
-    /// Times at which some inlet's rate or concentration changes [s], > 0.
+    /// Times at which some inlet's rate or concentration changes \[s\], > 0.
     pub breakpoints: Vec<f64>,
     /// Per row, the concentration beyond the left edge that the reconstruction of the first
     /// column reads: the inlet's where a left inlet face carries particles, else 0.
@@ -242,9 +242,9 @@ impl Boundary {
         Some(b)
     }
 
-    /// Sets the inflows and concentrations for time `t_si` [s] and the outlets' pressures:
+    /// Sets the inflows and concentrations for time `t_si` \[s\] and the outlets' pressures:
     /// `flux_scale` = U w0 L [m^3/s] turns a rate into a nondimensional flux, `pressure_scale`
-    /// [Pa] a pressure into p'; `default_rate` is the rate of the whole-edge inlet when no
+    /// \[Pa\] a pressure into p'; `default_rate` is the rate of the whole-edge inlet when no
     /// segment replaces it [m^3/s]; `injecting` whether the injection still lasts.
     pub fn update(
         &mut self,

@@ -393,6 +393,7 @@ impl Transport {
     /// volume of the concentration last passed to [`Transport::fluxes`] (the rows' clear ranges
     /// come from it). `out_zero[j]`: the column from which row j of `m_out` is known to be 0 (nx
     /// if unknown); updated here.
+    #[allow(clippy::too_many_arguments)]
     pub fn stage(
         &mut self,
         g: &Grid,

@@ -134,7 +134,7 @@ pub struct Summary {
     pub bank_area_fraction: f64,
     /// The bank's largest distance from the inlet edge over the channel's extent.
     pub bank_length_fraction: f64,
-    /// The highest column of bank cells standing on the floor [m].
+    /// The highest column of bank cells standing on the floor \[m\].
     pub bank_height_max: f64,
     /// Fraction of the area holding suspension (`output.suspended_threshold` <= C below the
     /// bank's).

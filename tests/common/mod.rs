@@ -85,3 +85,16 @@ pub fn condition_number(a: &mut proppant::linsolve::FivePointMatrix) -> f64 {
     });
     lmax * inv_min
 }
+
+/// (run id, status, dp) of each row of a sweep's sweep.csv.
+pub fn sweep_table(out: &Path) -> Vec<(String, String, String)> {
+    std::fs::read_to_string(out.join("sweep.csv"))
+        .expect("sweep.csv")
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            (f[0].into(), f[4].into(), f[5].into())
+        })
+        .collect()
+}

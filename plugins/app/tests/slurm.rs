@@ -9,7 +9,6 @@
 #[path = "../../../tests/common/mod.rs"]
 mod common;
 
-use std::path::Path;
 use std::process::Command;
 use std::time::{Duration, Instant};
 
@@ -18,19 +17,6 @@ fn found(cmd: &str) -> bool {
         .args(["-c", &format!("command -v {cmd}")])
         .output()
         .is_ok_and(|o| o.status.success())
-}
-
-/// (run id, status, dp) of a sweep.csv.
-fn table(out: &Path) -> Vec<(String, String, String)> {
-    std::fs::read_to_string(out.join("sweep.csv"))
-        .unwrap()
-        .lines()
-        .skip(1)
-        .map(|l| {
-            let f: Vec<&str> = l.split(',').collect();
-            (f[0].into(), f[4].into(), f[5].into())
-        })
-        .collect()
 }
 
 /// The cluster's daemons, stopped (and the test's folder removed) however the test ends.
@@ -140,7 +126,7 @@ fn a_sweep_runs_as_a_slurm_job_array() {
         "slurm: job {id} done in {:.1} s; {collected}",
         t0.elapsed().as_secs_f64()
     );
-    let (a, b) = (table(&local), table(&remote));
+    let (a, b) = (common::sweep_table(&local), common::sweep_table(&remote));
     assert_eq!(a.len(), 4);
     assert!(b.iter().all(|r| r.1 == "completed"), "{b:?}\n{collected}");
     assert_eq!(a, b, "the Slurm sweep's table differs from the local one");

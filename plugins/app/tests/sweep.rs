@@ -6,7 +6,7 @@
 mod common;
 use proppant_app as _;
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use proppant_app::sweep;
 
@@ -14,19 +14,6 @@ fn tmp(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("proppant-sweep-{}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     d
-}
-
-/// (run id, status, dp) of sweep.csv.
-fn table(out: &Path) -> Vec<(String, String, String)> {
-    std::fs::read_to_string(out.join("sweep.csv"))
-        .unwrap()
-        .lines()
-        .skip(1)
-        .map(|l| {
-            let f: Vec<&str> = l.split(',').collect();
-            (f[0].into(), f[4].into(), f[5].into())
-        })
-        .collect()
 }
 
 #[test]
@@ -38,7 +25,7 @@ fn a_rerun_redoes_only_the_unfinished_points() {
         report.contains("4 point(s): 0 already completed, 4 run now"),
         "{report}"
     );
-    let first = table(&out);
+    let first = common::sweep_table(&out);
     assert_eq!(first.len(), 4);
     assert!(first.iter().all(|r| r.1 == "completed"), "{first:?}");
     // The standard criterion at b = 3 arrests far more than at b = 1: the points differ.
@@ -79,7 +66,7 @@ fn a_rerun_redoes_only_the_unfinished_points() {
     // The completed point was not run again; every point ends as the first time, the
     // interrupted one resumed (bit for bit) rather than restarted.
     assert_eq!(std::fs::read_to_string(&kept).unwrap(), kept_text);
-    assert_eq!(table(&out), first);
+    assert_eq!(common::sweep_table(&out), first);
     let s: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir3.join("summary.json")).unwrap()).unwrap();
     assert_eq!(s["status"], "completed");
@@ -90,7 +77,7 @@ fn a_rerun_redoes_only_the_unfinished_points() {
         !collected.contains("missing") && !collected.contains("not completed"),
         "{collected}"
     );
-    assert_eq!(table(&out), first);
+    assert_eq!(common::sweep_table(&out), first);
     let _ = std::fs::remove_dir_all(&out);
 }
 
