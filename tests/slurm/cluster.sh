@@ -1,7 +1,8 @@
 #!/bin/sh
 # A single-node Slurm cluster on this machine, for the sweep's Slurm test
 # (plugins/app/tests/slurm.rs): this host is the controller and the one compute node.
-# Needs root and Debian's slurm-wlm and munge (.ci/run installs them).
+# Needs root and Debian's slurm-wlm and munge (.ci/run installs them). The daemons talk over
+# 127.0.0.1, so the host name need not resolve.
 #   tests/slurm/cluster.sh start DIR   # state, spool, logs and pid files under DIR
 #   tests/slurm/cluster.sh stop DIR
 set -eu
@@ -24,7 +25,7 @@ start)
     mem=$(awk '/MemTotal/ { printf "%d", $2 / 1024 * 0.8 }' /proc/meminfo)
     cat > "$dir/slurm.conf" <<CONF
 ClusterName=proppant-test
-SlurmctldHost=$host
+SlurmctldHost=$host(127.0.0.1)
 SlurmUser=root
 SlurmdUser=root
 AuthType=auth/munge
@@ -44,7 +45,7 @@ SlurmdLogFile=$dir/log/slurmd.log
 SlurmctldPort=6817
 SlurmdPort=6818
 MpiDefault=none
-NodeName=$host CPUs=$cpus RealMemory=$mem State=UNKNOWN
+NodeName=$host NodeAddr=127.0.0.1 CPUs=$cpus RealMemory=$mem State=UNKNOWN
 PartitionName=test Nodes=$host Default=YES MaxTime=INFINITE State=UP
 CONF
     export SLURM_CONF="$dir/slurm.conf"
