@@ -185,8 +185,11 @@ impl<'s> Simulation<'s> {
         );
         let physics = Physics::of(sc);
         let (w, wx, wy) = setup::apertures(sc, &grid, &physics.wctx)?;
-        let boundary = Boundary::of(sc, &grid, &wx, &wy);
+        let mut boundary = Boundary::of(sc, &grid, &wx, &wy);
         let scales = Scales::of(sc, &grid, &wx, boundary.as_ref())?;
+        if let Some(b) = &mut boundary {
+            b.set_outlets(sc, scales.pressure);
+        }
         let mut channel = ChannelFields::new(sc, &grid, &scales, physics.bridging_dep, (w, wx, wy));
         if boundary.is_some() {
             // The segments carry every boundary flux.
@@ -224,20 +227,14 @@ impl<'s> Simulation<'s> {
         Ok(sim)
     }
 
-    /// The segments' inflows, concentrations and outlet pressures at the current time.
+    /// The segments' inflows and concentrations at the current time.
     fn update_boundary(&mut self) {
-        let sc = self.scene;
         let s = &self.scales;
         let t_si = self.state.time * s.time;
-        let flux_scale = s.velocity * s.width_scale * s.length;
-        let default_rate = s.inlet_velocity
-            * (0..self.grid.ny)
-                .map(|j| self.channel.wx[self.grid.xface(0, j)] * self.grid.dy)
-                .sum::<f64>()
-            * flux_scale;
-        let injecting = t_si < sc.injection.duration;
+        let injecting = t_si < self.scene.injection.duration;
         if let Some(b) = &mut self.boundary {
-            b.update(sc, t_si, injecting, flux_scale, s.pressure, default_rate);
+            let flux_scale = s.velocity * s.width_scale * s.length;
+            b.update(t_si, injecting, flux_scale, s.inlet_velocity);
         }
     }
 
@@ -310,7 +307,7 @@ impl<'s> Simulation<'s> {
         let (mut p_in, mut n_in, mut p_out, mut n_out) = (0.0, 0usize, 0.0, 0usize);
         for (k, f) in b.faces.iter().enumerate() {
             if f.inlet {
-                let t = self.work.mob.get(f.cell).copied().unwrap_or(0.0) * f.half;
+                let t = self.work.mob[f.cell] * f.half;
                 let over = if t > 0.0 { b.q_in[k] / t } else { 0.0 };
                 p_in += self.state.p_dev[f.cell] + over;
                 n_in += 1;
@@ -716,6 +713,24 @@ impl<'s> Simulation<'s> {
         n as f64 / g.cells() as f64
     }
 
+    /// The fluid velocity of cell (i, j) over U: the average of its face velocities (flux over
+    /// aperture and face length), along x and y.
+    pub fn cell_velocity(&self, i: usize, j: usize) -> (f64, f64) {
+        let g = &self.grid;
+        let (qx, qy, wx, wy) = (
+            &self.state.qx,
+            &self.state.qy,
+            &self.channel.wx,
+            &self.channel.wy,
+        );
+        let (w, e) = (g.xface(i, j), g.xface(i + 1, j));
+        let (s, n) = (g.yface(i, j), g.yface(i, j + 1));
+        (
+            0.5 * (qx[w] / wx[w] + qx[e] / wx[e]) / g.dy,
+            0.5 * (qy[s] / wy[s] + qy[n] / wy[n]) / g.dx,
+        )
+    }
+
     /// Erosion of the bank's surface over the step `dt` (docs/model.md "Erosion"), split from
     /// the transport: on every y-face with a bank cell below and a cell outside the bank above,
     /// the bed shear stress of the gap flow above, tau = 6 mu |u| / w, gives the erosion law's
@@ -727,56 +742,51 @@ impl<'s> Simulation<'s> {
         if sc.erosion.is_none() {
             return;
         }
-        let g = &self.grid;
-        let (nx, ny) = (g.nx, g.ny);
+        let (nx, ny) = (self.grid.nx, self.grid.ny);
         let cmax = sc.particles.max_concentration;
         let bank_c = sc.output.bank_threshold * cmax;
-        let s = &self.scales;
-        let c = &self.state.c;
-        let (qx, qy, wx, wy) = (
-            &self.state.qx,
-            &self.state.qy,
-            &self.channel.wx,
-            &self.channel.wy,
+        let (u, w0, mu) = (
+            self.scales.velocity,
+            self.scales.width_scale,
+            sc.fluid.viscosity,
         );
-        // (cell below, cell above, bed shear stress [Pa], face aperture).
-        let mut beds: Vec<(usize, usize, f64, f64)> = Vec::new();
+        // The bed faces as (cell below, cell above) and their shear stresses [Pa], in buffers
+        // kept from step to step.
+        let mut beds = std::mem::take(&mut self.work.beds);
+        let (mut tau, mut pickup) = (
+            std::mem::take(&mut self.work.bed_tau),
+            std::mem::take(&mut self.work.bed_pickup),
+        );
+        beds.clear();
+        tau.clear();
         for j in 1..ny {
             for i in 0..nx {
                 let (lo, hi) = ((j - 1) * nx + i, j * nx + i);
-                if c[lo] >= bank_c && c[hi] < bank_c {
-                    let ux = 0.5
-                        * (qx[g.xface(i, j)] / wx[g.xface(i, j)]
-                            + qx[g.xface(i + 1, j)] / wx[g.xface(i + 1, j)])
-                        / g.dy;
-                    let uy = 0.5
-                        * (qy[g.yface(i, j)] / wy[g.yface(i, j)]
-                            + qy[g.yface(i, j + 1)] / wy[g.yface(i, j + 1)])
-                        / g.dx;
-                    let speed = ux.hypot(uy) * s.velocity;
-                    let gap = self.channel.w[hi] * s.width_scale;
-                    let tau = 6.0 * sc.fluid.viscosity * speed / gap;
-                    beds.push((lo, hi, tau, wy[g.yface(i, j)]));
+                if self.state.c[lo] >= bank_c && self.state.c[hi] < bank_c {
+                    let (ux, uy) = self.cell_velocity(i, j);
+                    let gap = self.channel.w[hi] * w0;
+                    beds.push((lo, hi));
+                    tau.push(6.0 * mu * ux.hypot(uy) * u / gap);
                 }
             }
         }
-        if beds.is_empty() {
-            return;
+        pickup.clear();
+        pickup.resize(beds.len(), 0.0);
+        if !beds.is_empty() {
+            let ctx = crate::closures::erosion::ErosionContext {
+                diameter: sc.particles.diameter,
+                particle_density: sc.particles.density,
+                fluid_density: sc.fluid.density,
+                fluid_viscosity: mu,
+                gravity: sc.numerics.gravity,
+            };
+            sc.erosion.pickup(&ctx, &tau, &mut pickup);
         }
-        let tau: Vec<f64> = beds.iter().map(|b| b.2).collect();
-        let mut e = vec![0.0; beds.len()];
-        let ctx = crate::closures::erosion::ErosionContext {
-            diameter: sc.particles.diameter,
-            particle_density: sc.particles.density,
-            fluid_density: sc.fluid.density,
-            fluid_viscosity: sc.fluid.viscosity,
-            gravity: sc.numerics.gravity,
-        };
-        sc.erosion.pickup(&ctx, &tau, &mut e);
-        let a = g.area();
-        for (&(lo, hi, _, wf), &rate) in beds.iter().zip(&e) {
+        let (a, dx) = (self.grid.area(), self.grid.dx);
+        for (&(lo, hi), &rate) in beds.iter().zip(&pickup) {
             // Particle volume in units of L^2 w0: E [m/s] dx w_f dt (L / U) / L.
-            let want = rate * g.dx * wf * dt / s.velocity;
+            let wf = self.channel.wy[self.grid.yface(hi % nx, hi / nx)];
+            let want = rate * dx * wf * dt / u;
             let m = &mut self.state.m;
             let room = (self.channel.cap[hi] - m[hi]).max(0.0) * a;
             let moved = want.min(m[lo] * a).min(room).max(0.0);
@@ -786,6 +796,7 @@ impl<'s> Simulation<'s> {
                 self.state.c[k] = (m[k] / self.channel.w[k]).min(cmax);
             }
         }
+        (self.work.beds, self.work.bed_tau, self.work.bed_pickup) = (beds, tau, pickup);
     }
 
     /// The settled bank and the suspension now (docs/guide.md "Bank metrics").

@@ -237,12 +237,7 @@ fn closed_inlets_keep_a_stratified_fluid_at_rest() {
     for heavy_on_top in [false, true] {
         let sc = slot(seg, &["numerics.velocity_scale=0.1", "settling.type=none"]).unwrap();
         let mut sim = Simulation::new(&sc).unwrap();
-        let c0: Vec<f64> = (0..sim.grid.cells())
-            .map(|k| {
-                let top = k / sim.grid.nx >= sim.grid.ny / 2;
-                if top == heavy_on_top { 0.3 } else { 0.0 }
-            })
-            .collect();
+        let c0 = common::stratified(&sim, heavy_on_top);
         sim.set_concentration(&c0).unwrap();
         for _ in 0..100 {
             sim.step(1e-2).unwrap();
@@ -253,13 +248,7 @@ fn closed_inlets_keep_a_stratified_fluid_at_rest() {
                 sim.max_face_flux()
             );
         }
-        let drift = sim
-            .state
-            .c
-            .iter()
-            .zip(&c0)
-            .map(|(a, b)| (a - b).abs())
-            .fold(0.0, f64::max);
+        let drift = common::max_abs_diff(&sim.state.c, &c0);
         assert!(drift <= 1e-10, "{drift}");
     }
 }
@@ -304,13 +293,7 @@ fn whole_edge_segments_reproduce_the_papers_boundaries() {
     let mut b = Simulation::new(&sc).unwrap();
     b.run(&mut Quiet).unwrap();
     assert_eq!(a.state.step, b.state.step);
-    let diff = a
-        .state
-        .c
-        .iter()
-        .zip(&b.state.c)
-        .map(|(x, y)| (x - y).abs())
-        .fold(0.0, f64::max);
+    let diff = common::max_abs_diff(&a.state.c, &b.state.c);
     assert!(diff < 1e-9, "max |C_a - C_b| = {diff:e}");
     let (ma, mb) = (a.state.mass.injected, b.state.mass.injected);
     assert!((ma - mb).abs() < 1e-9 * ma, "{ma} {mb}");

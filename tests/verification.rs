@@ -110,12 +110,7 @@ fn stratified_rest_state_is_well_balanced() {
         let mut sim = Simulation::new(&s).unwrap();
         assert!(sim.scales.buoyancy_number > 3000.0);
         sim.set_inlet_velocity(0.0);
-        let c0: Vec<f64> = (0..sim.grid.cells())
-            .map(|k| {
-                let top = k / sim.grid.nx >= sim.grid.ny / 2;
-                if top == heavy_on_top { 0.3 } else { 0.0 }
-            })
-            .collect();
+        let c0 = common::stratified(&sim, heavy_on_top);
         sim.set_concentration(&c0).unwrap();
         for _ in 0..200 {
             sim.step(1e-3).unwrap();
@@ -128,13 +123,7 @@ fn stratified_rest_state_is_well_balanced() {
         }
         // Round-off fluxes (<= 1e-12) over 200 steps of dt = 1e-3 move at most
         // 200 dt 1e-12 C / area = 200 * 1e-3 * 1e-12 * 0.3 / 5e-4 = 1.2e-10 of concentration.
-        let drift = sim
-            .state
-            .c
-            .iter()
-            .zip(&c0)
-            .map(|(a, b)| (a - b).abs())
-            .fold(0.0, f64::max);
+        let drift = common::max_abs_diff(&sim.state.c, &c0);
         assert!(drift <= 1.2e-10, "concentration drifted by {drift}");
     }
 }

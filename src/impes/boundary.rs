@@ -34,6 +34,10 @@ pub struct BoundaryFace {
     /// +1 where a positive face flux (along +x or +y) enters the channel (left, bottom), -1
     /// where it leaves (right, top).
     pub sign: f64,
+    /// Its aperture over w0.
+    pub aperture: f64,
+    /// Its length (nondimensional, over L).
+    pub length: f64,
     /// Inlet faces: the fraction of their segment's rate through this face (by aperture).
     pub share: f64,
     /// The segment: an index into `Boundary::inlets` (inlet faces) or `Boundary::outlets`.
@@ -50,6 +54,9 @@ struct Stages {
     /// Whether the concentration stops at the end of injection (a constant `rate`) or follows
     /// the schedule.
     until_end_of_injection: bool,
+    /// The whole-edge inlet of a scene with outlet segments only: its faces carry the scene's
+    /// inlet velocity (the rows' rate is unused).
+    follows_inlet_velocity: bool,
 }
 
 /// What the summary reports of a segment: the faces it snapped to.
@@ -106,7 +113,8 @@ impl Boundary {
         let (l, h) = (sc.channel.length, sc.channel.height);
         let (nx, ny) = (grid.nx, grid.ny);
         let (rx, ry) = (grid.dy / grid.dx, grid.dx / grid.dy);
-        // The faces of one segment: (face, y-face, cell, half, sign, aperture).
+        // The faces of one segment (with `segment`, `inlet` and `share` to fill in), and the
+        // range they cover [m] and the faces' length [m].
         let faces_of = |edge: Edge, from: f64, to: f64| {
             let n = match edge {
                 Edge::Left | Edge::Right => ny,
@@ -114,24 +122,24 @@ impl Boundary {
             };
             let (a, b) = segment_faces(from, to, edge.length(l, h), n);
             let d = edge.length(l, h) / n as f64;
-            let list: Vec<(usize, bool, usize, f64, f64, f64)> = (a..b)
+            let face = |face: usize, y_face: bool, cell: usize, sign: f64| BoundaryFace {
+                face,
+                y_face,
+                cell,
+                half: 2.0 * if y_face { ry } else { rx },
+                sign,
+                aperture: if y_face { wy[face] } else { wx[face] },
+                length: if y_face { grid.dx } else { grid.dy },
+                share: 0.0,
+                segment: 0,
+                inlet: false,
+            };
+            let list: Vec<BoundaryFace> = (a..b)
                 .map(|k| match edge {
-                    Edge::Left => {
-                        let f = grid.xface(0, k);
-                        (f, false, grid.cell(0, k), 2.0 * rx, 1.0, wx[f])
-                    }
-                    Edge::Right => {
-                        let f = grid.xface(nx, k);
-                        (f, false, grid.cell(nx - 1, k), 2.0 * rx, -1.0, wx[f])
-                    }
-                    Edge::Bottom => {
-                        let f = grid.yface(k, 0);
-                        (f, true, grid.cell(k, 0), 2.0 * ry, 1.0, wy[f])
-                    }
-                    Edge::Top => {
-                        let f = grid.yface(k, ny);
-                        (f, true, grid.cell(k, ny - 1), 2.0 * ry, -1.0, wy[f])
-                    }
+                    Edge::Left => face(grid.xface(0, k), false, grid.cell(0, k), 1.0),
+                    Edge::Right => face(grid.xface(nx, k), false, grid.cell(nx - 1, k), -1.0),
+                    Edge::Bottom => face(grid.yface(k, 0), true, grid.cell(k, 0), 1.0),
+                    Edge::Top => face(grid.yface(k, ny), true, grid.cell(k, ny - 1), -1.0),
                 })
                 .collect();
             (list, a as f64 * d, b as f64 * d, d)
@@ -149,22 +157,33 @@ impl Boundary {
             inlet_area_si: 0.0,
             nx,
         };
+        // The faces of a segment join the list as its segment-th inlet or outlet.
+        let add = |b: &mut Boundary, list: Vec<BoundaryFace>, segment: usize, inlet: bool| {
+            let wsum: f64 = list.iter().map(|f| f.aperture).sum();
+            b.faces.extend(list.into_iter().map(|f| BoundaryFace {
+                share: if inlet { f.aperture / wsum } else { 0.0 },
+                segment,
+                inlet,
+                ..f
+            }));
+            wsum
+        };
         let w0 = sc.channel.width_scale;
         for (s, seg) in inj.inlets.iter().enumerate() {
             let (list, a, z, d) = faces_of(seg.edge, seg.from, seg.to);
-            let wsum: f64 = list.iter().map(|f| f.5).sum();
+            let faces = list.len();
             let c = seg.concentration.unwrap_or(inj.concentration);
-            let stages = match seg.rate {
-                Some(q) => Stages {
-                    rows: vec![(0.0, q, c)],
-                    until_end_of_injection: true,
-                },
-                None => Stages {
-                    rows: seg.schedule.iter().map(|r| (r[0], r[1], r[2])).collect(),
-                    until_end_of_injection: false,
-                },
+            let rows = match seg.rate {
+                Some(q) => vec![(0.0, q, c)],
+                None => seg.schedule.iter().map(|r| (r[0], r[1], r[2])).collect(),
+            };
+            let stages = Stages {
+                rows,
+                until_end_of_injection: seg.rate.is_some(),
+                follows_inlet_velocity: false,
             };
             let peak = stages.rows.iter().fold(0.0f64, |m, r| m.max(r.1));
+            let wsum = add(&mut b, list, s, true);
             b.rate_si += peak;
             b.inlet_area_si += wsum * w0 * d;
             b.breakpoints
@@ -174,22 +193,10 @@ impl Boundary {
                 edge: seg.edge.name(),
                 from_m: a,
                 to_m: z,
-                faces: list.len(),
+                faces,
                 value: peak,
             });
             b.inlets.push(stages);
-            for f in list {
-                b.faces.push(BoundaryFace {
-                    face: f.0,
-                    y_face: f.1,
-                    cell: f.2,
-                    half: f.3,
-                    sign: f.4,
-                    share: f.5 / wsum,
-                    segment: s,
-                    inlet: true,
-                });
-            }
         }
         for (s, seg) in sc.outlets.iter().enumerate() {
             let (list, a, z, _) = faces_of(seg.edge, seg.from, seg.to);
@@ -201,38 +208,17 @@ impl Boundary {
                 faces: list.len(),
                 value: seg.pressure,
             });
-            for f in list {
-                b.faces.push(BoundaryFace {
-                    face: f.0,
-                    y_face: f.1,
-                    cell: f.2,
-                    half: f.3,
-                    sign: f.4,
-                    share: 0.0,
-                    segment: s,
-                    inlet: false,
-                });
-            }
+            add(&mut b, list, s, false);
         }
-        // Without inlet segments the whole left edge is the inlet, as in the paper.
+        // Without inlet segments the whole left edge is the inlet, as in the paper, at the
+        // scene's inlet velocity.
         if inj.inlets.is_empty() {
-            let wsum: f64 = (0..ny).map(|j| wx[grid.xface(0, j)]).sum();
-            for j in 0..ny {
-                let f = grid.xface(0, j);
-                b.faces.push(BoundaryFace {
-                    face: f,
-                    y_face: false,
-                    cell: grid.cell(0, j),
-                    half: 2.0 * rx,
-                    sign: 1.0,
-                    share: wx[f] / wsum,
-                    segment: 0,
-                    inlet: true,
-                });
-            }
+            let (list, _, _, _) = faces_of(Edge::Left, 0.0, h);
+            add(&mut b, list, 0, true);
             b.inlets.push(Stages {
-                rows: vec![(0.0, f64::NAN, inj.concentration)],
+                rows: vec![(0.0, 0.0, inj.concentration)],
                 until_end_of_injection: true,
+                follows_inlet_velocity: true,
             });
         }
         b.breakpoints.sort_by(f64::total_cmp);
@@ -242,43 +228,46 @@ impl Boundary {
         Some(b)
     }
 
-    /// Sets the inflows and concentrations for time `t_si` \[s\] and the outlets' pressures:
-    /// `flux_scale` = U w0 L [m^3/s] turns a rate into a nondimensional flux, `pressure_scale`
-    /// \[Pa\] a pressure into p'; `default_rate` is the rate of the whole-edge inlet when no
-    /// segment replaces it [m^3/s]; `injecting` whether the injection still lasts.
-    pub fn update(
-        &mut self,
-        sc: &Scene,
-        t_si: f64,
-        injecting: bool,
-        flux_scale: f64,
-        pressure_scale: f64,
-        default_rate: f64,
-    ) {
+    /// Sets the outlets' Dirichlet values p' from their pressures, `pressure_scale` \[Pa\] being
+    /// the pressure scale (once, when the scales are known).
+    pub fn set_outlets(&mut self, sc: &Scene, pressure_scale: f64) {
         for (k, f) in self.faces.iter().enumerate() {
-            if f.inlet {
-                let st = &self.inlets[f.segment];
-                // A stage starts at its time: the run lands there, up to the round-off of the
-                // nondimensional time.
-                let now = t_si + 1e-9 * t_si.abs().max(1e-3);
-                let row = st
-                    .rows
-                    .iter()
-                    .rev()
-                    .find(|r| r.0 <= now)
-                    .unwrap_or(&st.rows[0]);
-                let rate = if row.1.is_nan() { default_rate } else { row.1 };
-                self.q_in[k] = rate * f.share / flux_scale;
-                self.c_in[k] = if !st.until_end_of_injection || injecting {
-                    row.2
-                } else {
-                    0.0
-                };
-                if !f.y_face && f.sign > 0.0 {
-                    self.ghost_left[f.cell / self.nx] = self.c_in[k];
-                }
-            } else {
+            if !f.inlet {
                 self.p_out[k] = sc.outlets[f.segment].pressure / pressure_scale;
+            }
+        }
+    }
+
+    /// Sets the inflows and concentrations for time `t_si` \[s\]: `flux_scale` = U w0 L
+    /// [m^3/s] turns a rate into a nondimensional flux; `inlet_velocity` (over U) is that of the
+    /// whole-edge inlet when no segment replaces it; `injecting` whether the injection lasts.
+    pub fn update(&mut self, t_si: f64, injecting: bool, flux_scale: f64, inlet_velocity: f64) {
+        // A stage starts at its time: the run lands there, up to the round-off of the
+        // nondimensional time.
+        let now = t_si + 1e-9 * t_si.abs().max(1e-3);
+        for (k, f) in self.faces.iter().enumerate() {
+            if !f.inlet {
+                continue;
+            }
+            let st = &self.inlets[f.segment];
+            let row = st
+                .rows
+                .iter()
+                .rev()
+                .find(|r| r.0 <= now)
+                .unwrap_or(&st.rows[0]);
+            self.q_in[k] = if st.follows_inlet_velocity {
+                inlet_velocity * f.aperture * f.length
+            } else {
+                row.1 * f.share / flux_scale
+            };
+            self.c_in[k] = if !st.until_end_of_injection || injecting {
+                row.2
+            } else {
+                0.0
+            };
+            if !f.y_face && f.sign > 0.0 {
+                self.ghost_left[f.cell / self.nx] = self.c_in[k];
             }
         }
     }

@@ -293,6 +293,9 @@ impl Workspace {
             face_c: vec![0.0; flow_faces],
             face_v: vec![0.0; flow_faces],
             transport: Transport::new(grid),
+            beds: Vec::new(),
+            bed_tau: Vec::new(),
+            bed_pickup: Vec::new(),
         }
     }
 }

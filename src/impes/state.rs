@@ -201,6 +201,11 @@ pub(crate) struct Workspace {
     pub face_c: Vec<f64>,
     pub face_v: Vec<f64>,
     pub transport: Transport,
+    /// Erosion's bed faces (cell below, cell above), their shear stresses and pick-up rates
+    /// (empty unless a scene erodes).
+    pub beds: Vec<(usize, usize)>,
+    pub bed_tau: Vec<f64>,
+    pub bed_pickup: Vec<f64>,
 }
 
 /// What the scene turns on, decided once per run.

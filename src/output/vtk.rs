@@ -35,14 +35,7 @@ fn arrays(sim: &Simulation<'_>) -> Vec<Array> {
     let mut velocity = Vec::with_capacity(3 * cells);
     for j in 0..ny {
         for i in 0..nx {
-            let u = 0.5
-                * (sim.state.qx[g.xface(i, j)] / sim.channel.wx[g.xface(i, j)]
-                    + sim.state.qx[g.xface(i + 1, j)] / sim.channel.wx[g.xface(i + 1, j)])
-                / g.dy;
-            let v = 0.5
-                * (sim.state.qy[g.yface(i, j)] / sim.channel.wy[g.yface(i, j)]
-                    + sim.state.qy[g.yface(i, j + 1)] / sim.channel.wy[g.yface(i, j + 1)])
-                / g.dx;
+            let (u, v) = sim.cell_velocity(i, j);
             velocity.extend([u, v, 0.0]);
         }
     }

@@ -98,3 +98,22 @@ pub fn sweep_table(out: &Path) -> Vec<(String, String, String)> {
         })
         .collect()
 }
+
+/// A stratified concentration for rest-state tests: C = 0.3 in the upper half of the rows when
+/// `heavy_on_top`, else in the lower half, and 0 elsewhere.
+pub fn stratified(sim: &proppant::impes::Simulation<'_>, heavy_on_top: bool) -> Vec<f64> {
+    (0..sim.grid.cells())
+        .map(|k| {
+            let top = k / sim.grid.nx >= sim.grid.ny / 2;
+            if top == heavy_on_top { 0.3 } else { 0.0 }
+        })
+        .collect()
+}
+
+/// max |a_k - b_k|.
+pub fn max_abs_diff(a: &[f64], b: &[f64]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max)
+}

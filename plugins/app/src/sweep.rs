@@ -59,6 +59,8 @@ pub struct Point {
     /// Whether the run estimates its discretisation error (`estimate_error` of the sweep file).
     #[serde(default)]
     pub estimate_error: bool,
+    /// SHA-256 of the point's resolved scene (what a completed run's summary must hold).
+    pub scene_sha256: String,
 }
 
 /// What `--slurm` leaves for the tasks: the points, in array-index order.
@@ -206,14 +208,17 @@ pub fn points(path: &Path, extra: &[String]) -> anyhow::Result<(Vec<Point>, Opti
                 .collect();
             let mut sets = fixed.clone();
             sets.extend(values.iter().map(|(k, v)| format!("{k}={v}")));
-            if let Err(e) = Scene::load(&scene, &sets) {
-                let at = values
-                    .iter()
-                    .map(|(k, v)| format!("{k} = {v}"))
-                    .collect::<Vec<_>>()
-                    .join(", ");
-                bail!("axis point {at} of {}: {e}", scene.display());
-            }
+            let resolved = match Scene::load(&scene, &sets).and_then(|s| s.resolved_toml()) {
+                Ok(r) => r,
+                Err(e) => {
+                    let at = values
+                        .iter()
+                        .map(|(k, v)| format!("{k} = {v}"))
+                        .collect::<Vec<_>>()
+                        .join(", ");
+                    bail!("axis point {at} of {}: {e}", scene.display());
+                }
+            };
             let key = format!("{stem}|{}", sets.join("|"));
             let digest = &sha256::hex(key.as_bytes())[..8];
             let readable = values
@@ -229,6 +234,7 @@ pub fn points(path: &Path, extra: &[String]) -> anyhow::Result<(Vec<Point>, Opti
                 values,
                 sets,
                 estimate_error: file.estimate_error,
+                scene_sha256: sha256::hex(resolved.as_bytes()),
             });
         }
     }
@@ -253,11 +259,7 @@ fn completed(dir: &Path, p: &Point) -> bool {
     let Ok(s) = serde_json::from_str::<serde_json::Value>(&text) else {
         return false;
     };
-    let Ok(scene) = Scene::load(&p.scene, &p.sets) else {
-        return false;
-    };
-    let sha = scene.resolved_toml().map(|t| sha256::hex(t.as_bytes()));
-    s["status"] == "completed" && sha.is_ok_and(|h| s["provenance"]["scene_sha256"] == h.as_str())
+    s["status"] == "completed" && s["provenance"]["scene_sha256"] == p.scene_sha256.as_str()
 }
 
 /// Runs one point in `dir` (resumed from its checkpoint when it has one for the same scene).
