@@ -25,12 +25,14 @@ mod bridging;
 mod flow;
 mod lag;
 mod setup;
+mod sliding;
 mod state;
 mod width;
 
 pub use boundary::{Boundary, BoundaryFace, SegmentReport, segment_faces};
 pub use chatter::{CHATTER_REVERSALS, ChangeReport};
 pub use guess::MAX_GUESS_ORDER;
+pub use sliding::SlidingReport;
 pub use state::{ChannelFields, MassBalance, PhaseTimes, Scales, State, Stats};
 use state::{Physics, PressureSystem, Workspace};
 
@@ -427,7 +429,9 @@ impl<'s> Simulation<'s> {
             self.update_bridging();
         }
         let c_in = self.inlet_concentration();
+        self.sliding_prepare();
         let dt = self.time_step(c_in, dt_max)?;
+        self.sliding_apply(dt);
         self.advance(dt, c_in)?;
         self.erode(dt);
         self.stats.times.transport += t0.elapsed().as_secs_f64();

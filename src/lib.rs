@@ -22,6 +22,7 @@ extern crate self as proppant;
 pub mod checkpoint;
 pub mod closures;
 pub mod error;
+pub mod estimate;
 pub mod grid;
 pub mod impes;
 pub mod interrupt;

@@ -41,7 +41,8 @@ pub struct RunOptions {
     pub progress: bool,
     /// Label shown before the progress bar.
     pub label: String,
-    /// Also run the scene on a mesh coarser by 2 and report a Delta p error estimate.
+    /// Also run the scene on the meshes coarser by 2 and 4 and with twice the step, and report
+    /// the error bar of Delta p ([`crate::estimate`]).
     pub estimate_error: bool,
     /// Also run the scene with twice the time step and report a Delta p time-step error estimate.
     pub estimate_time_error: bool,
@@ -520,6 +521,11 @@ pub fn run_scene_from(scene: &Scene, opts: &RunOptions, resume: Option<Resume>) 
     } else {
         None
     };
+    let error_sets = if opts.estimate_error {
+        Some(crate::estimate::companion_overrides(scene)?)
+    } else {
+        None
+    };
     refuse_if_too_big(scene, opts.max_memory)?;
     let mut dir = match &opts.out {
         Some(d) => Some(RunDir::prepare(d)?),
@@ -630,23 +636,15 @@ pub fn run_scene_from(scene: &Scene, opts: &RunOptions, resume: Option<Resume>) 
     let mut summary = rec.summary(&sim, status, err.as_ref().map(|e| e.to_string()));
     let dp = summary.pressure_drop.dimensionless;
     if status == Status::Completed {
-        if opts.estimate_error {
-            let c = companion(
-                scene,
-                &[
-                    format!("grid.nx={}", (scene.grid.nx / 2).max(2)),
-                    format!("grid.ny={}", (scene.grid.ny / 2).max(2)),
-                ],
-                dp,
-            )?;
-            // Second order in space: the fine run's error is a third of the distance.
-            let e = c.pressure_drop / 3.0;
-            summary.error_estimate = Some(crate::output::summary::ErrorEstimate {
-                coarse_pressure_drop: c.companion_pressure_drop,
-                pressure_drop: e,
-                relative: e / dp.abs().max(1e-300),
-                wall_time_s: c.wall_time_s,
-            });
+        if let Some(sets) = &error_sets {
+            let mut runs = Vec::with_capacity(3);
+            for set in sets {
+                runs.push(companion_run(scene, set)?);
+            }
+            if let Ok(runs) = <[_; 3]>::try_from(runs) {
+                summary.error_estimate =
+                    Some(crate::estimate::ErrorEstimate::from_companions(dp, runs));
+            }
         }
         if opts.estimate_time_error {
             summary.time_error_estimate = Some(crate::output::summary::TimeErrorEstimate {
@@ -729,20 +727,30 @@ fn solver_rtol(scene: &Scene) -> Result<f64> {
     })
 }
 
-/// A quiet companion run of `scene` with the overrides `sets`: its Delta p, its distance from
-/// the run's `dp`, and its wall time.
-fn companion(scene: &Scene, sets: &[String], dp: f64) -> Result<CompanionDelta> {
+/// A quiet companion run of `scene` with the overrides `sets`.
+pub fn companion_run(scene: &Scene, sets: &[String]) -> Result<crate::estimate::CompanionRun> {
     let sc = Scene::from_str_with(&scene.resolved_toml()?, sets, &scene.base_dir)?;
     let mut c = Simulation::new(&sc)?;
     let t = Instant::now();
     c.run(&mut crate::impes::Quiet)?;
-    let dpc = c.pressure_drop();
-    let e = (dp - dpc).abs();
+    Ok(crate::estimate::CompanionRun {
+        grid: [sc.grid.nx, sc.grid.ny],
+        stages: sc.numerics.stages,
+        pressure_drop: c.pressure_drop(),
+        wall_time_s: t.elapsed().as_secs_f64(),
+    })
+}
+
+/// A quiet companion run of `scene` with the overrides `sets`: its Delta p, its distance from
+/// the run's `dp`, and its wall time.
+fn companion(scene: &Scene, sets: &[String], dp: f64) -> Result<CompanionDelta> {
+    let c = companion_run(scene, sets)?;
+    let e = (dp - c.pressure_drop).abs();
     Ok(CompanionDelta {
-        companion_pressure_drop: dpc,
+        companion_pressure_drop: c.pressure_drop,
         pressure_drop: e,
         relative: e / dp.abs().max(1e-300),
-        wall_time_s: t.elapsed().as_secs_f64(),
+        wall_time_s: c.wall_time_s,
     })
 }
 

@@ -187,6 +187,23 @@ crate::choice! {
 }
 
 crate::choice! {
+    /// How a criterion that reads the flow is evaluated (`numerics.bridging_evaluation`,
+    /// docs/model.md "Sliding-mode evaluation").
+    #[derive(Default)]
+    pub enum BridgingEvaluation {
+        /// With the face speeds of the step's pressure solve, before the transport, as the paper
+        /// did: B is 0 or 1, and a criterion that switches on the speed can chatter at the step.
+        #[default]
+        Explicit = "explicit",
+        /// A face whose criterion would switch within the step carries an arrested fraction in
+        /// [0, 1] chosen so that its speed reaches the switching speed at the end of the step:
+        /// the discrete sliding mode, which the explicit evaluation tends to as the step goes
+        /// to zero. Needs a criterion with a switching speed (`velocity_window`).
+        Sliding = "sliding",
+    }
+}
+
+crate::choice! {
     /// Slope limiter of the MUSCL reconstruction; all satisfy phi(r) <= min(phi_max, 2r) with
     /// phi_max <= 2, which the CFL bound of the transport relies on ([`Limiter::face_factor`]).
     #[derive(Default)]
@@ -295,6 +312,10 @@ pub struct Numerics {
     /// flux evaluations.
     #[param(default = 2, min = 2, max = crate::impes::MAX_STAGES)]
     pub stages: usize,
+    /// How a bridging criterion that reads the flow is evaluated: `explicit` (the paper's) or
+    /// `sliding` (docs/model.md "Sliding-mode evaluation").
+    #[param]
+    pub bridging_evaluation: BridgingEvaluation,
 }
 
 /// Output settings.
@@ -486,6 +507,24 @@ impl Scene {
         self.bridging
             .needs_diameter(self.particles.diameter)
             .map_err(|e| e.within("bridging"))?;
+        if self.numerics.bridging_evaluation == BridgingEvaluation::Sliding {
+            let probe = crate::closures::bridging::FaceState {
+                width: &[self.particles.diameter],
+                concentration: &[0.0],
+                speed: &[0.0],
+                diameter: self.particles.diameter,
+            };
+            if !self.bridging.switching_speed(&probe, &mut [0.0]) {
+                return Err(ParamError::new(
+                    "numerics.bridging_evaluation",
+                    format!(
+                        "\"sliding\" needs a bridging criterion that switches on the face speed (velocity_window); bridging.type = \"{}\" has no switching speed: use \"explicit\"",
+                        self.bridging.typetag_name()
+                    ),
+                )
+                .into());
+            }
+        }
         self.settling.prepare().map_err(|e| e.within("settling"))?;
         self.rheology.prepare().map_err(|e| e.within("rheology"))?;
         self.packing.prepare().map_err(|e| e.within("packing"))?;

@@ -355,3 +355,49 @@ fn shields_pickup_by_hand() {
     Shields::default().pickup(&neutral, &[1.0], &mut e[..1]);
     assert_eq!(e[0], 0.0);
 }
+
+/// A criterion's switching speed (for the sliding evaluation) is its threshold: on apertures,
+/// concentrations and speeds spanning every window, B = 1 exactly where |v| > v_crit, for every
+/// registered criterion that has one (at least velocity_window).
+#[test]
+fn switching_speed_is_the_criterion_threshold() {
+    use proppant::registry::{self, Kind};
+    let (mut w, mut c, mut v) = (Vec::new(), Vec::new(), Vec::new());
+    for i in 0..41 {
+        for k in 0..7 {
+            for l in 0..25 {
+                w.push((0.5 + 0.1 * i as f64) * D);
+                c.push(0.1 * k as f64);
+                v.push(10f64.powf(-4.0 + 0.2 * l as f64));
+            }
+        }
+    }
+    let mut with_one = Vec::new();
+    for e in registry::of_kind(Kind::Bridging) {
+        let mut b: Box<dyn BridgingCriterion> = (e.default)().try_into().unwrap();
+        b.prepare().unwrap();
+        b.needs_diameter(D).unwrap();
+        let faces = FaceState {
+            width: &w,
+            concentration: &c,
+            speed: &v,
+            diameter: D,
+        };
+        let mut vc = vec![f64::NAN; w.len()];
+        if !b.switching_speed(&faces, &mut vc) {
+            continue;
+        }
+        with_one.push(e.name);
+        let got = mob(b.as_ref(), &w, &c, &v);
+        let from_threshold: Vec<f64> = v
+            .iter()
+            .zip(&vc)
+            .map(|(v, vc)| if v > vc { 1.0 } else { 0.0 })
+            .collect();
+        assert_eq!(got, from_threshold, "{}", e.name);
+        // Some faces switch on the speed (a finite, non-negative threshold), some do not.
+        assert!(vc.iter().any(|x| x.is_finite() && *x >= 0.0), "{}", e.name);
+        assert!(vc.iter().any(|x| !x.is_finite()), "{}", e.name);
+    }
+    assert!(with_one.contains(&"velocity_window"), "{with_one:?}");
+}

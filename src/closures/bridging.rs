@@ -105,6 +105,16 @@ impl Reads {
 pub trait BridgingCriterion: Send + Sync + std::fmt::Debug {
     /// Writes the particle mobility B (1 moves, 0 arrested) of every face. Must not allocate.
     fn particle_mobility(&self, faces: &FaceState<'_>, out: &mut [f64]);
+    /// The switching speed of a criterion that switches on the face speed, for the sliding-mode
+    /// evaluation (`numerics.bridging_evaluation = "sliding"`, docs/model.md "Sliding-mode
+    /// evaluation"): writes for every face the speed v_crit \[m/s\] such that
+    /// [`particle_mobility`](Self::particle_mobility) gives B = 1 exactly where |v| > v_crit
+    /// (a negative value where the face moves whatever the speed, `f64::INFINITY` where it
+    /// arrests whatever the speed), and returns true. The default returns false: the criterion
+    /// has no such threshold and only the explicit evaluation applies. Must not allocate.
+    fn switching_speed(&self, _faces: &FaceState<'_>, _out: &mut [f64]) -> bool {
+        false
+    }
     /// What the criterion reads (default: the flow, both fields).
     fn dependence(&self) -> Dependence {
         Dependence::Flow(Reads::BOTH)

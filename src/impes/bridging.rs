@@ -80,6 +80,9 @@ impl Simulation<'_> {
         self.scene
             .bridging
             .particle_mobility(&fs, &mut self.state.face_b);
-        self.state.b_changes.record(&self.state.face_b);
+        // The sliding evaluation records the mobilities it sets after the step bound.
+        if self.work.sliding.is_none() {
+            self.state.b_changes.record(&self.state.face_b);
+        }
     }
 }

@@ -108,6 +108,8 @@ pub struct State {
     pub(crate) guess: Guess,
     /// The adaptive pressure update's history (`numerics.pressure_tol` > 0).
     pub(crate) lag: Option<PressureLag>,
+    /// The sliding evaluation's gain and last predictions (None: explicit evaluation).
+    pub(crate) slide: Option<super::sliding::SlideMemory>,
     /// Iterations of the last solve (the projected guess is skipped after cheap ones).
     pub(crate) last_iterations: usize,
     /// The last step (the leak-off rate is evaluated over the next one).
@@ -136,6 +138,8 @@ pub struct Stats {
     pub max_predictor_error: f64,
     /// Flux scalings by the packing limiter over the run.
     pub limited_fluxes: usize,
+    /// The sliding evaluation's fractions (`numerics.bridging_evaluation = "sliding"`).
+    pub sliding: super::SlidingReport,
 }
 
 /// The aperture and what follows from it; recomputed each step only for a time-dependent width.
@@ -206,6 +210,8 @@ pub(crate) struct Workspace {
     pub beds: Vec<(usize, usize)>,
     pub bed_tau: Vec<f64>,
     pub bed_pickup: Vec<f64>,
+    /// The sliding evaluation's scratch (None: explicit evaluation).
+    pub sliding: Option<super::sliding::Sliding>,
 }
 
 /// What the scene turns on, decided once per run.

@@ -150,9 +150,10 @@ pub struct Summary {
     pub end_time_s: f64,
     /// Scales and dimensionless groups.
     pub scales: Scales,
-    /// Discretisation error estimate of Delta p (with `--estimate-error`).
+    /// Error bar of Delta p from companion runs on the meshes coarser by 2 and 4 and with twice
+    /// the step (with `--estimate-error`).
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub error_estimate: Option<ErrorEstimate>,
+    pub error_estimate: Option<crate::estimate::ErrorEstimate>,
     /// Time-step error estimate of Delta p (with `--estimate-time-error`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub time_error_estimate: Option<TimeErrorEstimate>,
@@ -204,20 +205,6 @@ pub struct TimeErrorEstimate {
     /// Its Delta p and the distance, the estimate.
     #[serde(flatten)]
     pub delta: CompanionDelta,
-}
-
-/// A cheap error indicator from one coarser companion run.
-#[derive(Debug, Clone, Serialize)]
-pub struct ErrorEstimate {
-    /// Delta p of the companion run on the mesh coarsened by 2 in each direction.
-    pub coarse_pressure_drop: f64,
-    /// |dp - dp_coarse| / (2^p - 1) with the observed order p = 2 of the scheme (tests and
-    /// `proppant study` measure 1.98 on the clean and neutral scenes).
-    pub pressure_drop: f64,
-    /// The same relative to dp.
-    pub relative: f64,
-    /// Wall time of the companion run \[s\].
-    pub wall_time_s: f64,
 }
 
 impl Summary {

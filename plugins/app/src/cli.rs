@@ -71,7 +71,9 @@ enum Command {
         /// No progress bar.
         #[arg(long)]
         quiet: bool,
-        /// Also run on a mesh coarser by 2 and report a Delta p error estimate.
+        /// Also run on the meshes coarser by 2 and 4 and with twice the time step, and report
+        /// the error bar of Delta p (Richardson where the observed order is in [0.5, 3], else
+        /// the coarse difference marked not converged, plus the time-step part).
         #[arg(long)]
         estimate_error: bool,
         /// Also run with twice the time step (numerics.stages 2 s - 1) and report a Delta p
@@ -515,9 +517,23 @@ fn dispatch(cli: Cli) -> anyhow::Result<String> {
                 .error_estimate
                 .as_ref()
                 .map(|e| {
+                    let [h, q] = &e.mesh.companions;
+                    let t = &e.time.companion;
                     format!(
-                        "estimated discretisation error of dp: {:.3e} ({:.2e} relative; coarse run {:.4}, {:.2} s)\n",
-                        e.pressure_drop, e.relative, e.coarse_pressure_drop, e.wall_time_s
+                        "error bar of dp: {} ({:.2e} relative; {}): mesh {:.3e} ({} x {}: {:.4}, {} x {}: {:.4}), step {:.3e} (twice the step: {:.4}); companions {:.2} s\n",
+                        e.format(s.pressure_drop.dimensionless),
+                        e.relative,
+                        e.method,
+                        e.mesh.error,
+                        h.grid[0],
+                        h.grid[1],
+                        h.pressure_drop,
+                        q.grid[0],
+                        q.grid[1],
+                        q.pressure_drop,
+                        e.time.error,
+                        t.pressure_drop,
+                        h.wall_time_s + q.wall_time_s + t.wall_time_s
                     )
                 })
                 .unwrap_or_default()

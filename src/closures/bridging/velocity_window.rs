@@ -37,6 +37,20 @@ impl BridgingCriterion for VelocityWindow {
             *o = if moves { 1.0 } else { 0.0 };
         }
     }
+    fn switching_speed(&self, f: &FaceState<'_>, out: &mut [f64]) -> bool {
+        let inv_d = 1.0 / f.diameter;
+        for (o, &w) in out.iter_mut().zip(f.width) {
+            let r = w * inv_d;
+            *o = if r > self.upper {
+                -1.0
+            } else if r > self.factor {
+                self.critical_speed * (1.0 - 2.0 * (r - self.factor))
+            } else {
+                f64::INFINITY
+            };
+        }
+        true
+    }
     fn prepare(&mut self) -> Result<(), crate::ParamError> {
         if !(self.upper > self.factor) {
             return Err(crate::ParamError::new(
