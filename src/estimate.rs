@@ -204,7 +204,8 @@ mod tests {
     /// 2 and the error exactly f1 - 10.
     #[test]
     fn richardson_recovers_a_power_law() {
-        let e = ErrorEstimate::from_companions(11.0, [run(100, 14.0), run(50, 26.0), run(100, 11.0)]);
+        let e =
+            ErrorEstimate::from_companions(11.0, [run(100, 14.0), run(50, 26.0), run(100, 11.0)]);
         assert!((e.mesh.order.unwrap() - 2.0).abs() < 1e-12);
         assert!((e.pressure_drop - 1.0).abs() < 1e-12);
         assert!(e.converged);
@@ -215,11 +216,13 @@ mod tests {
     /// difference, plus the time part.
     #[test]
     fn outside_the_range_is_a_difference() {
-        let e = ErrorEstimate::from_companions(10.0, [run(100, 12.0), run(50, 9.0), run(100, 10.5)]);
+        let e =
+            ErrorEstimate::from_companions(10.0, [run(100, 12.0), run(50, 9.0), run(100, 10.5)]);
         assert_eq!(e.mesh.order, None);
         assert!(!e.converged);
         assert_eq!(e.pressure_drop, 2.5);
-        let e = ErrorEstimate::from_companions(10.0, [run(100, 10.1), run(50, 12.0), run(100, 10.0)]);
+        let e =
+            ErrorEstimate::from_companions(10.0, [run(100, 10.1), run(50, 12.0), run(100, 10.0)]);
         assert!(e.mesh.order.unwrap() > 3.0 && !e.converged);
         assert!((e.pressure_drop - 0.1).abs() < 1e-12);
         assert!(e.format(10.0).ends_with("(n.c.)"));

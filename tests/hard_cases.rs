@@ -450,3 +450,30 @@ fn bridging_changes_are_counted_as_an_observer_sees_them() {
     assert_eq!((r.changes, r.reversals, r.reversing_faces), (0, 0, 0));
     assert_eq!(obs.changes, 0);
 }
+
+/// The sliding evaluation of the velocity window in its three paper scenes that arrest and in
+/// elliptic-neutral-dynamic with 4 stages: C in [0, C_max] and the mass to round-off (the
+/// fractions only scale face fluxes, which the transport's bound and packing limiter take for any
+/// B in [0, 1]), and some faces do take fractions in (0, 1) (reported), both ways of the
+/// explicit 0 / 1.
+#[test]
+fn sliding_evaluation_is_conservative_and_bounded() {
+    for (name, extra) in [
+        ("linear-sand-dynamic", None),
+        ("elliptic-neutral-dynamic", None),
+        ("elliptic-sand-dynamic", None),
+        ("elliptic-neutral-dynamic", Some("numerics.stages=4")),
+    ] {
+        let mut sets = vec!["numerics.bridging_evaluation=sliding"];
+        sets.extend(extra);
+        let s = paper(name, &sets);
+        let mut sim = Simulation::new(&s).unwrap();
+        sim.run(&mut Quiet).unwrap();
+        check(&sim, name);
+        let r = sim.stats.sliding;
+        assert!(
+            r.steps_sliding > 0 && r.mean_arrested_fraction > 0.0 && r.mean_arrested_fraction < 1.0,
+            "{name}: {r:?}"
+        );
+    }
+}

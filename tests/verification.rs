@@ -313,3 +313,39 @@ fn ssprk_stages_are_second_order_in_time() {
         );
     }
 }
+
+/// The error bar of a run whose error is known: clean fluid in the linear channel, whose Delta p
+/// is 12 u_in int_0^1 w^-3 dx (analytic). On 32 x 8, 64 x 8 and 128 x 8 cells the three
+/// companions (meshes coarser by 2 and 4, twice the step) give a Richardson estimate of observed
+/// order near 2 that brackets the true error of the run, and is within a factor 2 of it (the
+/// estimate is exact for a pure power law; the factor leaves room for the higher-order terms at
+/// these coarse meshes).
+#[test]
+fn error_bar_brackets_the_known_error_of_the_clean_channel() {
+    let exact = 12.0 * ((1.0f64 / 0.09) - 1.0) / 1.4;
+    for nx in [32, 64, 128] {
+        let s = common::scene(
+            &common::base_scene(),
+            &[
+                &format!("grid.nx={nx}"),
+                "grid.ny=8",
+                "injection.concentration=0.0",
+                "injection.duration=60",
+            ],
+        );
+        let opts = proppant::run::RunOptions {
+            estimate_error: true,
+            ..Default::default()
+        };
+        let sum = proppant::run::run_scene(&s, &opts).unwrap();
+        let e = sum.error_estimate.expect("an error estimate");
+        let truth = (sum.pressure_drop.dimensionless - exact).abs();
+        let p = e.mesh.order.expect("an order");
+        assert!(e.converged && (1.8..2.2).contains(&p), "{nx}: {e:?}");
+        assert!(
+            e.pressure_drop >= truth && e.pressure_drop <= 2.0 * truth,
+            "{nx}: bar {} against the true error {truth}",
+            e.pressure_drop
+        );
+    }
+}

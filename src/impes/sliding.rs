@@ -113,6 +113,10 @@ pub struct SlidingReport {
     pub max_sliding_faces: u64,
     /// The mean arrested fraction 1 - B over the face-steps with a fraction.
     pub mean_arrested_fraction: f64,
+    /// The gain kappa of the last step: the local model's change of the switching function over
+    /// the realised one (1: the model is right; more: the pressure's redistribution weakens the
+    /// response).
+    pub gain: f64,
 }
 
 /// Concentration step of the mobility's derivative.
@@ -169,6 +173,7 @@ impl Simulation<'_> {
             }
         }
         let gain = self.state.slide.as_ref().map_or(1.0, |m| m.gain);
+        self.stats.sliding.gain = gain;
         for c in &sl.cand {
             self.state.face_b[c.face] = c.explicit;
         }
@@ -297,7 +302,8 @@ impl Simulation<'_> {
         let (nx, ny) = (g.nx, g.ny);
         let nxf = g.xfaces();
         let c = &self.state.c;
-        let slope = |lo: f64, mid: f64, hi: f64| self.scene.numerics.limiter.slope(mid - lo, hi - mid);
+        let slope =
+            |lo: f64, mid: f64, hi: f64| self.scene.numerics.limiter.slope(mid - lo, hi - mid);
         if f < nxf {
             let (i, j) = (f % (nx + 1), f / (nx + 1));
             if i == 0 || i == nx {
@@ -360,7 +366,9 @@ impl Simulation<'_> {
         let nxf = g.xfaces();
         // Signed flux into k through face f, whose positive direction points into k or not.
         let through = |f: usize, into: bool, q: f64, edge: f64| {
-            let flux = self.upwind_value(f).map_or(q * edge, |(q, cf, _, _)| q * cf);
+            let flux = self
+                .upwind_value(f)
+                .map_or(q * edge, |(q, cf, _, _)| q * cf);
             b[f] * if into { flux } else { -flux }
         };
         let edge_in = if i == 0 && self.boundary.is_none() {

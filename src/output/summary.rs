@@ -122,6 +122,8 @@ pub struct Summary {
     pub linear_solver: SolverBlock,
     /// C statistics.
     pub concentration: ConcentrationBlock,
+    /// The bridging criterion and how it was evaluated.
+    pub bridging: BridgingBlock,
     /// Fraction of cells with an arrested face.
     pub bridged_area_fraction: f64,
     /// How often the bridging mobility B changed on a face after its first evaluation and how
@@ -160,6 +162,19 @@ pub struct Summary {
     /// Linear-solver error estimate of Delta p (with `--estimate-solver-error`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub solver_error_estimate: Option<SolverErrorEstimate>,
+}
+
+/// The bridging criterion a run used and how it was evaluated.
+#[derive(Debug, Clone, Serialize)]
+pub struct BridgingBlock {
+    /// The criterion's tag (`kinematic`, `velocity_window`, `mechanistic`, ...).
+    pub criterion: String,
+    /// `explicit` or `sliding` (`numerics.bridging_evaluation`).
+    pub evaluation: String,
+    /// With the sliding evaluation: the steps and faces that took an arrested fraction in (0, 1)
+    /// and its mean.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sliding: Option<crate::impes::SlidingReport>,
 }
 
 /// A companion run's Delta p and how far the run's lies from it.
@@ -253,6 +268,13 @@ impl Summary {
                     .iter()
                     .fold(f64::INFINITY, |a: f64, &b| a.min(b)),
                 mean: sim.state.c.iter().sum::<f64>() / n,
+            },
+            bridging: BridgingBlock {
+                criterion: sim.scene.bridging.typetag_name().to_string(),
+                evaluation: sim.scene.numerics.bridging_evaluation.name().to_string(),
+                sliding: (sim.scene.numerics.bridging_evaluation
+                    == crate::scene::BridgingEvaluation::Sliding)
+                    .then_some(sim.stats.sliding),
             },
             bridged_area_fraction: sim.bridged_area_fraction(),
             bridging_changes: sim.bridging_changes(),

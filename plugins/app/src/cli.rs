@@ -236,6 +236,9 @@ enum Command {
         /// Runs at once (one thread each; default 2).
         #[arg(long, default_value_t = 2)]
         jobs: usize,
+        /// No error bars: skip the three companion runs of every entry.
+        #[arg(long)]
+        no_estimates: bool,
     },
 }
 
@@ -675,8 +678,9 @@ fn dispatch(cli: Cli) -> anyhow::Result<String> {
             out,
             quiet,
             jobs,
-        }) => paper(full, nx, ny, &sets, &out, !quiet, jobs),
-        None => paper(cli.full, None, None, &[], &cli.out, true, 2),
+            no_estimates,
+        }) => paper(full, nx, ny, &sets, &out, !quiet, jobs, !no_estimates),
+        None => paper(cli.full, None, None, &[], &cli.out, true, 2, true),
     }
 }
 
@@ -688,15 +692,16 @@ fn paper(
     out: &std::path::Path,
     progress: bool,
     jobs: usize,
+    estimates: bool,
 ) -> anyhow::Result<String> {
     let (dx, dy) = if full { (301, 101) } else { DEFAULT_PAPER_GRID };
     let (nx, ny) = (nx.unwrap_or(dx), ny.unwrap_or(dy));
     if nx < 2 || ny < 2 || !(1..=64).contains(&jobs) {
         bail!("--nx and --ny must be >= 2 and --jobs in 1..=64");
     }
-    let (_, table) = crate::paper::compare(nx, ny, sets, out, progress, jobs)?;
+    let (_, table) = crate::paper::compare(nx, ny, sets, out, progress, jobs, estimates)?;
     Ok(format!(
-        "{table}\nwrote {}/ (summary.json, concentration.png, fields.vti per scene; table1.md)\n",
+        "{table}\nwrote {}/ (summary.json, concentration.png, fields.vti per scene; table1.md, table1.json)\n",
         out.display()
     ))
 }
@@ -729,12 +734,21 @@ pub fn main() -> std::process::ExitCode {
 /// A line on a run whose bridging chattered ([`proppant::impes::ChangeReport::chattered`]), else
 /// empty.
 fn chatter_note(s: &proppant::output::summary::Summary) -> String {
+    if let Some(r) = &s.bridging.sliding {
+        if r.steps_sliding == 0 {
+            return String::new();
+        }
+        return format!(
+            "bridging slid: {} faces at most in one step (in {} of {} steps) took an arrested fraction, {:.3} on average, that holds their speed at the criterion's switching speed\n",
+            r.max_sliding_faces, r.steps_sliding, s.steps, r.mean_arrested_fraction
+        );
+    }
     let c = s.bridging_changes;
     if !c.chattered() {
         return String::new();
     }
     format!(
-        "bridging chattered: B reversed {} times on {} faces (up to {} times on one face in {} steps), so dp depends on the time step; check it with `proppant study SCENE --vary cfl --levels 6` (--estimate-time-error gives its order)\n",
+        "bridging chattered: B reversed {} times on {} faces (up to {} times on one face in {} steps), so dp depends on the time step; check it with `proppant study SCENE --vary cfl --levels 6`, or compute its zero-step limit with `--set numerics.bridging_evaluation=sliding`\n",
         c.reversals, c.reversing_faces, c.max_face_reversals, s.steps
     )
 }
