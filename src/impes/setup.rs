@@ -301,7 +301,7 @@ impl Workspace {
             bed_pickup: Vec::new(),
             sliding: (flow_faces > 0
                 && sc.numerics.bridging_evaluation == crate::scene::BridgingEvaluation::Sliding)
-                .then(|| super::sliding::Sliding::new(flow_faces)),
+                .then(|| super::sliding::Sliding::new(flow_faces, grid.cells())),
         }
     }
 }

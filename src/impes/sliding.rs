@@ -46,9 +46,11 @@ use crate::closures::packing::PackingContext;
 struct Candidate {
     /// Index into the face mobilities (x-faces, then y-faces).
     face: usize,
-    /// Upwind and downwind cells.
+    /// Upwind and downwind cells, and their slots.
     u: usize,
     d: usize,
+    su: usize,
+    sd: usize,
     /// Explicit B (kept where the sliding does not apply).
     explicit: f64,
     /// s = v - v_crit \[m/s\] and v.
@@ -93,11 +95,19 @@ pub(crate) struct Sliding {
     /// Switching speed per face \[m/s\].
     vcrit: Vec<f64>,
     cand: Vec<Candidate>,
-    /// Per candidate: the upwind and downwind cells' (C, C - delta) and apertures, and the
-    /// mobilities the packing closure gives them.
-    c4: Vec<f64>,
-    w4: Vec<f64>,
-    m4: Vec<f64>,
+    /// The candidates' cells, each once, with their slot per cell (`u32::MAX`: none); per slot
+    /// (C, C - delta), the aperture twice, and the mobilities the packing closure gives them.
+    cells: Vec<usize>,
+    slot: Vec<u32>,
+    c2: Vec<f64>,
+    w2: Vec<f64>,
+    m2: Vec<f64>,
+    /// Per slot, its four faces with the particle flux into it through each at mobility 1
+    /// (computed for the cells of the faces that slide).
+    faces: Vec<Option<[(usize, f64); 4]>>,
+    /// Per candidate: the other three faces of its upwind cell, then of its downwind cell, with
+    /// the particle flux into that cell through each at mobility 1.
+    others: Vec<(usize, f64)>,
     /// The fractions of the last Jacobi pass.
     next: Vec<f64>,
 }
@@ -128,10 +138,18 @@ const MAX_GAIN: f64 = 20.0;
 /// Jacobi passes over the candidates' fractions.
 const PASSES: usize = 2;
 
+/// The particle inflows of a candidate's upwind and downwind cells through their other faces,
+/// with the mobilities `b`.
+fn inflows(b: &[f64], others: &[(usize, f64)]) -> (f64, f64) {
+    let sum = |o: &[(usize, f64)]| o.iter().map(|&(f, q)| b[f] * q).sum::<f64>();
+    (sum(&others[..3]), sum(&others[3..]))
+}
+
 impl Sliding {
-    pub fn new(faces: usize) -> Self {
+    pub fn new(faces: usize, cells: usize) -> Self {
         Sliding {
             vcrit: vec![0.0; faces],
+            slot: vec![u32::MAX; cells],
             ..Sliding::default()
         }
     }
@@ -179,12 +197,14 @@ impl Simulation<'_> {
         }
         sl.next.resize(sl.cand.len(), 0.0);
         for _ in 0..PASSES {
-            for (c, next) in sl.cand.iter().zip(sl.next.iter_mut()) {
-                let b = self.state.face_b[c.face];
-                let (ru, rd) = (
-                    self.cell_inflow(c.u) + b * c.flux,
-                    self.cell_inflow(c.d) - b * c.flux,
-                );
+            let b = &self.state.face_b;
+            for ((c, next), o) in sl
+                .cand
+                .iter()
+                .zip(sl.next.iter_mut())
+                .zip(sl.others.chunks(6))
+            {
+                let (ru, rd) = inflows(b, o);
                 let alpha = c.v * (c.gu * ru + c.gd * rd);
                 *next = (-(gain * c.s / dt + alpha) / c.beta()).clamp(0.0, 1.0);
             }
@@ -197,16 +217,13 @@ impl Simulation<'_> {
         if let Some(m) = mem.as_mut() {
             m.pred.clear();
         }
-        for (c, &v) in sl.cand.iter().zip(&sl.next) {
+        for ((c, &v), o) in sl.cand.iter().zip(&sl.next).zip(sl.others.chunks(6)) {
             if v > 0.0 && v < 1.0 {
                 n += 1;
                 arrested += 1.0 - v;
                 if let Some(m) = mem.as_mut() {
                     // The local model's change of s over the step with the fraction taken.
-                    let (ru, rd) = (
-                        self.cell_inflow(c.u) + v * c.flux,
-                        self.cell_inflow(c.d) - v * c.flux,
-                    );
+                    let (ru, rd) = inflows(&self.state.face_b, o);
                     let alpha = c.v * (c.gu * ru + c.gd * rd);
                     m.pred.push((c.face, c.s, dt * (alpha + c.beta() * v)));
                 }
@@ -237,11 +254,41 @@ impl Simulation<'_> {
         let cmax = sc.particles.max_concentration;
         let c = &self.state.c;
         sl.cand.clear();
-        sl.c4.clear();
-        sl.w4.clear();
+        for &k in &sl.cells {
+            sl.slot[k] = u32::MAX;
+        }
+        sl.cells.clear();
+        sl.c2.clear();
+        sl.w2.clear();
+        sl.faces.clear();
+        sl.others.clear();
         // Interior faces in the window that carry particles into a cell that can take them.
+        let (nx, nxf) = (self.grid.nx, self.grid.xfaces());
         for (f, &vc) in sl.vcrit.iter().enumerate() {
             if !(vc >= 0.0 && vc.is_finite()) {
+                continue;
+            }
+            // A face between two clear cells carries nothing (most faces, most steps).
+            let (a, b) = if f < nxf {
+                let j = f / (nx + 1);
+                let k = f - j;
+                (k.saturating_sub(1), k.min(c.len() - 1))
+            } else {
+                let k = f - nxf;
+                (k.saturating_sub(nx), k.min(c.len() - 1))
+            };
+            if c[a] == 0.0 && c[b] == 0.0 {
+                continue;
+            }
+            // The upwind cell must hold particles and the downwind one must have room (the
+            // limited MUSCL value of an empty cell is 0).
+            let q = if f < nxf {
+                self.state.qx[f]
+            } else {
+                self.state.qy[f - nxf]
+            };
+            let (cu, cd) = if q >= 0.0 { (c[a], c[b]) } else { (c[b], c[a]) };
+            if cu == 0.0 || cd >= cmax * (1.0 - 1e-9) {
                 continue;
             }
             let Some((q, cf, u, d)) = self.upwind_value(f) else {
@@ -251,10 +298,24 @@ impl Simulation<'_> {
                 continue;
             }
             let v = self.work.face_v[f];
+            let mut slot = |k: usize| {
+                if sl.slot[k] == u32::MAX {
+                    sl.slot[k] = sl.cells.len() as u32;
+                    sl.cells.push(k);
+                    let ck = c[k];
+                    let other = if ck >= DELTA { ck - DELTA } else { ck + DELTA };
+                    sl.c2.extend([ck, other]);
+                    sl.w2.extend([self.channel.w[k], self.channel.w[k]]);
+                }
+                sl.slot[k] as usize
+            };
+            let (su, sd) = (slot(u), slot(d));
             sl.cand.push(Candidate {
                 face: f,
                 u,
                 d,
+                su,
+                sd,
                 explicit: self.state.face_b[f],
                 s: v - vc,
                 v,
@@ -262,12 +323,6 @@ impl Simulation<'_> {
                 gu: 0.0,
                 gd: 0.0,
             });
-            for k in [u, d] {
-                let ck = c[k];
-                let other = if ck >= DELTA { ck - DELTA } else { ck + DELTA };
-                sl.c4.extend([ck, other]);
-                sl.w4.extend([self.channel.w[k], self.channel.w[k]]);
-            }
         }
         if sl.cand.is_empty() {
             return;
@@ -277,19 +332,29 @@ impl Simulation<'_> {
             diameter: sc.particles.diameter,
             width_scale: sc.channel.width_scale,
         };
-        sl.m4.resize(sl.c4.len(), 0.0);
+        sl.m2.resize(sl.c2.len(), 0.0);
         sc.packing
-            .hydraulic_mobility(&pctx, sc.rheology.as_ref(), &sl.w4, &sl.c4, &mut sl.m4);
+            .hydraulic_mobility(&pctx, sc.rheology.as_ref(), &sl.w2, &sl.c2, &mut sl.m2);
         let area = self.grid.area();
-        for (n, cand) in sl.cand.iter_mut().enumerate() {
-            let (m, cc) = (&sl.m4[4 * n..4 * n + 4], &sl.c4[4 * n..4 * n + 4]);
-            let dlog = |k: usize| (m[k].ln() - m[k + 1].ln()) / (cc[k] - cc[k + 1]);
-            let (mu, md) = (m[0], m[2]);
-            cand.gu = md / (mu + md) * dlog(0) / (self.channel.w[cand.u] * area);
-            cand.gd = mu / (mu + md) * dlog(2) / (self.channel.w[cand.d] * area);
+        let (m, cc) = (&sl.m2, &sl.c2);
+        // d ln M / dC and M of slot n.
+        let dlog = |n: usize| (m[2 * n].ln() - m[2 * n + 1].ln()) / (cc[2 * n] - cc[2 * n + 1]);
+        for cand in sl.cand.iter_mut() {
+            let (mu, md) = (m[2 * cand.su], m[2 * cand.sd]);
+            let (dlog_u, dlog_d) = (dlog(cand.su), dlog(cand.sd));
+            cand.gu = md / (mu + md) * dlog_u / (self.channel.w[cand.u] * area);
+            cand.gd = mu / (mu + md) * dlog_d / (self.channel.w[cand.d] * area);
         }
         // Only the negative feedback slides; the others keep the explicit B.
         sl.cand.retain(|c| c.beta() < 0.0);
+        sl.faces.resize(sl.cells.len(), None);
+        for cand in &sl.cand {
+            for (k, n) in [(cand.u, cand.su), (cand.d, cand.sd)] {
+                let faces = *sl.faces[n].get_or_insert_with(|| self.cell_faces(k));
+                sl.others
+                    .extend(faces.into_iter().filter(|&(g, _)| g != cand.face));
+            }
+        }
         for cand in &sl.cand {
             self.state.face_b[cand.face] = 1.0;
         }
@@ -354,22 +419,22 @@ impl Simulation<'_> {
         }
     }
 
-    /// Particle inflow of cell k (nondimensional volume per time) with the current face fluxes
-    /// and mobilities, from the MUSCL values of its interior faces; the inlet's concentration
-    /// enters through the paper's inlet, the cell's own leaves through the outlet or a segment.
-    fn cell_inflow(&self, k: usize) -> f64 {
+    /// The four faces of cell k with the particle flux into k through each at mobility 1
+    /// (nondimensional volume per time), from the MUSCL values of its interior faces; the
+    /// inlet's concentration enters through the paper's inlet, the cell's own leaves through the
+    /// outlet or a segment.
+    fn cell_faces(&self, k: usize) -> [(usize, f64); 4] {
         let g = &self.grid;
-        let (nx, ny) = (g.nx, g.ny);
+        let nx = g.nx;
         let (i, j) = (k % nx, k / nx);
         let c = &self.state.c;
-        let b = &self.state.face_b;
         let nxf = g.xfaces();
         // Signed flux into k through face f, whose positive direction points into k or not.
         let through = |f: usize, into: bool, q: f64, edge: f64| {
             let flux = self
                 .upwind_value(f)
                 .map_or(q * edge, |(q, cf, _, _)| q * cf);
-            b[f] * if into { flux } else { -flux }
+            (f, if into { flux } else { -flux })
         };
         let edge_in = if i == 0 && self.boundary.is_none() {
             self.inlet_concentration()
@@ -378,10 +443,11 @@ impl Simulation<'_> {
         };
         let (w, e) = (g.xface(i, j), g.xface(i + 1, j));
         let (s, n) = (g.yface(i, j), g.yface(i, j + 1));
-        let _ = ny;
-        through(w, true, self.state.qx[w], edge_in)
-            + through(e, false, self.state.qx[e], c[k])
-            + through(nxf + s, true, self.state.qy[s], c[k])
-            + through(nxf + n, false, self.state.qy[n], c[k])
+        [
+            through(w, true, self.state.qx[w], edge_in),
+            through(e, false, self.state.qx[e], c[k]),
+            through(nxf + s, true, self.state.qy[s], c[k]),
+            through(nxf + n, false, self.state.qy[n], c[k]),
+        ]
     }
 }

@@ -679,15 +679,15 @@ fn dispatch(cli: Cli) -> anyhow::Result<String> {
             quiet,
             jobs,
             no_estimates,
-        }) => paper(full, nx, ny, &sets, &out, !quiet, jobs, !no_estimates),
-        None => paper(cli.full, None, None, &[], &cli.out, true, 2, true),
+        }) => paper(full, (nx, ny), &sets, &out, !quiet, jobs, !no_estimates),
+        None => paper(cli.full, (None, None), &[], &cli.out, true, 2, true),
     }
 }
 
+/// `proppant paper`: the grid (`--nx`, `--ny`) defaults to 150 x 50, or 301 x 101 with `--full`.
 fn paper(
     full: bool,
-    nx: Option<usize>,
-    ny: Option<usize>,
+    (nx, ny): (Option<usize>, Option<usize>),
     sets: &[String],
     out: &std::path::Path,
     progress: bool,

@@ -363,9 +363,14 @@ pub fn format_table(
             h.wall_time_s + q.wall_time_s + e.time.companion.wall_time_s
         })
         .sum();
+    let companions = if results.iter().any(|r| r.error_estimate.is_some()) {
+        format!(", of their companions' {companions:.1} s")
+    } else {
+        String::new()
+    };
     let _ = writeln!(
         s,
-        "{wall:.1} s wall on {jobs} thread(s) (sum of the runs' time loops {total:.1} s, of their companions' {companions:.1} s)"
+        "{wall:.1} s wall on {jobs} thread(s) (sum of the runs' time loops {total:.1} s{companions})"
     );
     if results
         .iter()
