@@ -718,9 +718,12 @@ impl Scene {
             return Ok(());
         };
         let inj = &self.injection;
-        let u_in = match (inj.velocity, inj.flux) {
-            (Some(v), _) => v,
-            (None, Some(q)) => q / (self.channel.height * self.channel.width_scale),
+        let (u_in, from) = match (inj.velocity, inj.flux) {
+            (Some(v), _) => (v, "injection.velocity"),
+            (None, Some(q)) => (
+                q / (self.channel.height * self.channel.width_scale),
+                "injection.flux",
+            ),
             _ => return Ok(()),
         };
         let r = u / u_in;
@@ -728,7 +731,7 @@ impl Scene {
             return Err(ParamError::new(
                 "numerics.velocity_scale",
                 format!(
-                    "expected a speed within a factor of 1e6 of the inlet velocity {} m/s, got {} m/s",
+                    "expected a speed within a factor of 1e6 of the inlet velocity {} m/s ({from}), got {} m/s",
                     params::number(u_in),
                     params::number(u)
                 ),

@@ -187,7 +187,10 @@ fn hindered_settling_in_a_closed_box() {
 /// end of the cells at 90% of C_max or more at the end. The solves go to rtol 1e-8 (100 times
 /// below the default 1e-6): whether a cell is packed exactly, to 1e-9, is
 /// decided by perturbations of that size, and at 1e-6 the initial guess alone moved the exactly
-/// packed block's growth from 3 cells to 2 (cubic against quadratic).
+/// packed block's growth from 3 cells to 2 (cubic against quadratic). For the same reason the
+/// pressure is solved every step (`numerics.pressure_tol = 0`, not the scene's adaptive update):
+/// the update's predicted fluxes differ from the solved ones by about 1e-7 here, and with them
+/// the block's upstream end moved to column 36 at Courant 0.9 against 25 at 0.3.
 fn packing_run(cfl: f64) -> (usize, Vec<usize>, usize) {
     let cfl = format!("numerics.cfl={cfl}");
     let s = paper(
@@ -197,6 +200,7 @@ fn packing_run(cfl: f64) -> (usize, Vec<usize>, usize) {
             "numerics.end_time=3000.0",
             "injection.duration=3000.0",
             "linear_solver.rtol=1e-8",
+            "numerics.pressure_tol=0",
             &cfl,
         ],
     );

@@ -53,7 +53,8 @@ fn divergence(sim: &Simulation<'_>) -> f64 {
 #[test]
 fn steady_fluxes_need_few_solves() {
     let tol = "linear_solver.rtol=1e-8";
-    let (dp0, steps0, solves0, _) = run("linear-neutral-standard", &[tol]);
+    let (dp0, steps0, solves0, _) =
+        run("linear-neutral-standard", &[tol, "numerics.pressure_tol=0"]);
     let (dp, steps, solves, change) = run(
         "linear-neutral-standard",
         &[tol, "numerics.pressure_tol=1e-3"],
@@ -112,7 +113,7 @@ fn error_falls_with_the_tolerance() {
     for name in common::PAPER_SCENES {
         run(name, &["numerics.pressure_tol=1e-2"]);
     }
-    let (dp0, _, solves0, _) = run("linear-sand-standard", &[]);
+    let (dp0, _, solves0, _) = run("linear-sand-standard", &["numerics.pressure_tol=0"]);
     let mut last = (f64::INFINITY, 0usize);
     for tol in ["1e-1", "1e-2", "1e-3"] {
         let (dp, _, solves, _) = run(

@@ -336,10 +336,19 @@ fn a_pump_schedule_is_followed() {
 /// A scene without segments runs exactly as before segments existed: linear-sand-dynamic at
 /// 60 x 20 to 600 s against tests/reference/linear-sand-dynamic-60x20.csv, recorded with the
 /// binary of the commit before them (time series columns 1-9 and 11, the wall-time column
-/// left out).
+/// left out), with the evaluation and the pressure solves of that time: the explicit evaluation
+/// (the paper's) and a solve every step. It also holds the explicit evaluation to its outputs from
+/// before the sliding one existed.
 #[test]
 fn a_scene_without_segments_is_unchanged() {
-    let sc = common::paper_scene("linear-sand-dynamic", &["numerics.end_time=600"]);
+    let sc = common::paper_scene(
+        "linear-sand-dynamic",
+        &[
+            "numerics.end_time=600",
+            "numerics.bridging_evaluation=explicit",
+            "numerics.pressure_tol=0",
+        ],
+    );
     let dir = std::env::temp_dir().join(format!("proppant-segments-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     proppant::run::run_scene(

@@ -17,7 +17,9 @@
 //! transmissibility is the harmonic mean of its cells' mobilities M, so with the pressure
 //! difference across the face held,
 //!
-//!     d ln v / dt = a_u dC_u/dt + a_d dC_d/dt,   a_c = (M_other / (M_u + M_d)) d ln M_c / dC,
+//! ```text
+//! d ln v / dt = a_u dC_u/dt + a_d dC_d/dt,   a_c = (M_other / (M_u + M_d)) d ln M_c / dC,
+//! ```
 //!
 //! for the upwind cell u and the downwind cell d, and each dC/dt is the cell's particle inflow over
 //! its volume, from the transport's MUSCL face values, of which the face's own part, -B F (u) or
@@ -27,9 +29,12 @@
 //! faces, the second with the first's fractions).
 //! Where beta < 0 (the negative feedback that chatters) the face takes
 //!
-//!     B = clamp(-(s / dt + alpha) / beta, 0, 1),
+//! ```text
+//! B = clamp(-(kappa s / dt + alpha) / beta, 0, 1),
+//! ```
 //!
-//! which is 0 or 1, as the explicit evaluation gives, unless the switching surface is reached
+//! with the gain kappa >= 1 learned from the last step (`SlideMemory`), which is 0 or 1, as the
+//! explicit evaluation gives, unless the switching surface is reached
 //! within the step. The model's errors (the pressure redistributes over the mesh, the transport is
 //! second order) are corrected at the next step, whose solve measures s again; as dt goes to 0 the
 //! fraction leaves s within O(dt) of zero, the sliding motion, whatever the model's error

@@ -268,12 +268,13 @@ fn run_with_error_estimate_reports_it() {
         out.to_str().unwrap(),
     ])
     .unwrap();
-    assert!(text.contains("estimated discretisation error"), "{text}");
+    assert!(text.contains("error bar of dp:"), "{text}");
     let s: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     let e = s["error_estimate"]["pressure_drop"].as_f64().unwrap();
-    // Clean fluid: the exact dp is 86.667; the estimate (dp - dp_coarse)/3 must bound the true
-    // error within a factor of two (second-order convergence, measured in tests/verification.rs).
+    // Clean fluid: the exact dp is 86.667; the estimate (Richardson from the meshes coarser by 2
+    // and 4, plus the step part, 0 for a steady flow) must give the true error within a factor
+    // of two (second-order convergence, measured in tests/verification.rs).
     let dp = s["pressure_drop"]["dimensionless"].as_f64().unwrap();
     let exact = 12.0 * ((1.0f64 / 0.09) - 1.0) / 1.4;
     let true_err = (dp - exact).abs();
@@ -633,13 +634,15 @@ fn bench_on_two_jobs_matches_single_runs() {
 }
 
 /// `run` says when the bridging chattered (some face's B reversed 10 times or more), with the
-/// counts `summary.json` holds, and says nothing for a criterion evaluated once.
+/// counts `summary.json` holds, and says nothing for a criterion evaluated once; the sliding
+/// evaluation (the scene's) says how many faces slid instead.
 #[test]
 fn run_reports_chattering_bridging() {
     let root = common::root();
     let out = std::env::temp_dir().join(format!("proppant-chatter-{}", std::process::id()));
-    let run = |name: &str| {
+    let run = |name: &str, evaluation: &str| {
         let p = root.join(format!("examples/scenes/{name}.toml"));
+        let eval = format!("numerics.bridging_evaluation={evaluation}");
         let text = cli(&[
             "run",
             p.to_str().unwrap(),
@@ -648,6 +651,8 @@ fn run_reports_chattering_bridging() {
             "grid.nx=60",
             "--set",
             "grid.ny=20",
+            "--set",
+            &eval,
             "--out",
             out.to_str().unwrap(),
         ])
@@ -655,16 +660,25 @@ fn run_reports_chattering_bridging() {
         let s: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap())
                 .unwrap();
-        (text, s["bridging_changes"].clone(), s["steps"].clone())
+        (text, s, s["bridging_changes"].clone(), s["steps"].clone())
     };
-    let (text, c, steps) = run("linear-sand-dynamic");
+    let (text, s, _, steps) = run("linear-sand-dynamic", "sliding");
+    let r = &s["bridging"]["sliding"];
+    assert!(r["steps_sliding"].as_u64().unwrap() > 0, "{r}");
+    let want = format!(
+        "bridging slid: {} faces at most in one step (in {} of {} steps)",
+        r["max_sliding_faces"], r["steps_sliding"], steps
+    );
+    assert!(text.contains(&want), "{text}\nwanted: {want}");
+    assert!(!text.contains("chattered"), "{text}");
+    let (text, _, c, steps) = run("linear-sand-dynamic", "explicit");
     assert!(c["max_face_reversals"].as_u64().unwrap() >= 10, "{c}");
     let want = format!(
         "bridging chattered: B reversed {} times on {} faces (up to {} times on one face in {} steps)",
         c["reversals"], c["reversing_faces"], c["max_face_reversals"], steps
     );
     assert!(text.contains(&want), "{text}\nwanted: {want}");
-    let (text, c, _) = run("linear-sand-standard");
+    let (text, _, c, _) = run("linear-sand-standard", "explicit");
     assert_eq!(c["changes"], 0, "{c}");
     assert!(!text.contains("chattered"), "{text}");
     let _ = std::fs::remove_dir_all(&out);

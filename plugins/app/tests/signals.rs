@@ -21,7 +21,8 @@ fn sigint_checkpoints_and_resume_completes() {
     let scene = common::root().join("examples/scenes/elliptic-sand-standard.toml");
     let base = std::env::temp_dir().join(format!("proppant-sigint-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&base);
-    let grid = ["--set", "grid.nx=100", "--set", "grid.ny=34"];
+    // Long enough (about 2 s) that the signal at 0.7 s lands in the time loop.
+    let grid = ["--set", "grid.nx=150", "--set", "grid.ny=50"];
     let (cut, whole) = (base.join("cut"), base.join("whole"));
     let mut child = bin()
         .args([
