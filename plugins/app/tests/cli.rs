@@ -660,7 +660,8 @@ fn run_reports_chattering_bridging() {
         let s: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap())
                 .unwrap();
-        (text, s, s["bridging_changes"].clone(), s["steps"].clone())
+        let (changes, steps) = (s["bridging_changes"].clone(), s["steps"].clone());
+        (text, s, changes, steps)
     };
     let (text, s, _, steps) = run("linear-sand-dynamic", "sliding");
     let r = &s["bridging"]["sliding"];
