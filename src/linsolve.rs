@@ -214,6 +214,11 @@ pub trait LinearSolverSpec: Send + Sync + std::fmt::Debug {
     fn is_iterative(&self) -> bool {
         false
     }
+    /// Work vectors of the unknowns' length a Krylov method keeps, for the memory estimate
+    /// (`run::memory_estimate`; None: not a Krylov method).
+    fn work_vectors(&self) -> Option<usize> {
+        None
+    }
 }
 
 /// A preconditioner built for one pattern (PETSc's PC).

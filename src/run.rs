@@ -383,12 +383,13 @@ pub fn memory_estimate(scene: &Scene) -> u64 {
         let factor = 2.3 * n * n.max(2.0).log2() * 16.0;
         if label == "lu" { 2.0 * factor } else { factor }
     } else {
-        let krylov = 8.0
-            * n
-            * if label.starts_with("gmres") {
-                63.0
+        // GMRES's cycles may double up to MAX_CYCLE_BYTES of Arnoldi vectors.
+        let vectors = scene.linear_solver.work_vectors().unwrap_or(10) as f64;
+        let krylov = 8.0 * n * vectors
+            + if label.starts_with("gmres") {
+                crate::linsolve::ksp::MAX_CYCLE_BYTES as f64
             } else {
-                10.0
+                0.0
             };
         let pc = if label.contains("multigrid") {
             1.4 * 110.0 * n

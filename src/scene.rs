@@ -557,6 +557,15 @@ impl Scene {
         }
         // (edge, first face, last face + 1, key) of every segment, for the overlap check.
         let mut taken: Vec<(Edge, usize, usize, String)> = Vec::new();
+        if inj.inlets.is_empty() && !self.outlets.is_empty() {
+            // Outlets alone: the paper's inlet, the whole left edge, feeds them.
+            taken.push((
+                Edge::Left,
+                0,
+                ny,
+                "the inlet (the whole left edge without [[injection.inlets]]; give inlet segments to use part of it as an outlet)".into(),
+            ));
+        }
         let segs = inj
             .inlets
             .iter()

@@ -123,3 +123,48 @@ fn mutated_scenes_never_panic_and_errors_name_the_key() {
         "{refused} refused, {completed} completed"
     );
 }
+
+/// GMRES's restart length and augmentation have ranges (they panicked with "capacity overflow"
+/// at i64 max and aborted allocating 80 GB at restart = 100000), and the memory estimate counts
+/// the vectors they ask for.
+#[test]
+fn gmres_sizes_have_ranges_the_memory_estimate_honours() {
+    let base = common::paper_scene("linear-sand-standard", &[])
+        .resolved_toml()
+        .unwrap();
+    let load = |sets: &[&str]| {
+        let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+        Scene::from_str_with(&base, &sets, Path::new("."))
+    };
+    for (key, value) in [
+        ("augment", "9223372036854775807"),
+        ("restart", "100000"),
+        ("restart", "9223372036854775807"),
+        ("augment", "1001"),
+    ] {
+        let set = format!("linear_solver.{key}={value}");
+        let err = load(&["linear_solver.type=gmres", &set])
+            .map(|_| ())
+            .expect_err(&set)
+            .to_string();
+        assert!(
+            err.contains(&format!("linear_solver.{key}")),
+            "{set}: {err}"
+        );
+    }
+    // The largest restart is accepted, and the estimate grows with it by 2 vectors a step.
+    let small = load(&["linear_solver.type=gmres"]).unwrap();
+    let big = load(&["linear_solver.type=gmres", "linear_solver.restart=10000"]).unwrap();
+    let n = (small.grid.nx * small.grid.ny) as u64;
+    let (a, b) = (
+        proppant::run::memory_estimate(&small),
+        proppant::run::memory_estimate(&big),
+    );
+    // (to 1 byte: the estimate is a sum of floats truncated to bytes)
+    let want = 8 * n * 2 * (10_000 - 30);
+    assert!(
+        (b - a).abs_diff(want) <= 1,
+        "{a} {b}: {} against {want}",
+        b - a
+    );
+}

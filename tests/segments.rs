@@ -177,6 +177,19 @@ fn bad_segments_are_refused_naming_the_key() {
     // Outlets alone keep the whole-edge inlet, which needs a velocity or a flux.
     let err = slot(out, &[]).unwrap_err();
     assert!(err.contains("injection: missing `velocity`"), "{err}");
+    // ... and an outlet on that edge overlaps it (accepted once, it ran to a mass error of -1:
+    // the outlet took the inlet's faces), wholly or in part.
+    for (from, to) in [(0.0, 0.3048), (0.0, 0.1), (0.2, 0.3)] {
+        let text = format!("[[outlets]]\nedge = \"left\"\nfrom = {from}\nto = {to}\n");
+        let err = slot(&text, &["injection.velocity=0.1"]).unwrap_err();
+        assert!(
+            err.contains("outlets[0]: overlaps the inlet (the whole left edge"),
+            "{text}: {err}"
+        );
+    }
+    // An outlet on another edge is fine.
+    let text = "[[outlets]]\nedge = \"top\"\nfrom = 0.0\nto = 0.1\n";
+    slot(text, &["injection.velocity=0.1"]).unwrap();
 }
 
 /// Three inlets on three edges, two outlets on two: the particle mass balance holds to

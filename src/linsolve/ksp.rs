@@ -7,10 +7,10 @@
 //! holds one ([`Preconditioner::operator`]: multigrid's finest level), else by the compressed
 //! rows.
 
-/// The `LinearSolverSpec` impl shared by the Krylov specs: `$label` and `$method` read the spec
-/// through `$s`.
+/// The `LinearSolverSpec` impl shared by the Krylov specs: `$label`, `$method` and `$vectors`
+/// (the work vectors, for the memory estimate) read the spec through `$s`.
 macro_rules! krylov_spec {
-    ($ty:ident, $name:literal, $summary:literal, |$s:ident| $label:expr, $method:expr) => {
+    ($ty:ident, $name:literal, $summary:literal, |$s:ident| $label:expr, $method:expr, $vectors:expr) => {
         #[crate::closure(tag = $name, summary = $summary)]
         impl $crate::linsolve::LinearSolverSpec for $ty {
             fn label(&self) -> String {
@@ -34,6 +34,11 @@ macro_rules! krylov_spec {
             fn is_iterative(&self) -> bool {
                 true
             }
+            fn work_vectors(&self) -> Option<usize> {
+                let $s = self;
+                let _ = $s;
+                Some($vectors)
+            }
         }
     };
 }
@@ -44,7 +49,7 @@ mod gmres;
 
 pub use bicgstab::BiCgStab;
 pub use cg::Cg;
-pub use gmres::Gmres;
+pub use gmres::{Gmres, MAX_CYCLE_BYTES};
 
 use super::{
     Converged, CsrMatrix, LinearSolver, Operator, Preconditioner, SolveStats, SystemMatrix, timed,

@@ -105,5 +105,6 @@ krylov_spec!(
     "bicgstab",
     "BiCGStab, right-preconditioned (the paper's solver)",
     |s| format!("bicgstab+{}", s.preconditioner.label()),
-    super::Method::BiCgStab
+    super::Method::BiCgStab,
+    10
 );

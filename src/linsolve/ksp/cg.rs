@@ -80,5 +80,6 @@ krylov_spec!(
     "cg",
     "preconditioned conjugate gradients (SPD)",
     |s| format!("cg+{}", s.preconditioner.label()),
-    super::Method::Cg
+    super::Method::Cg,
+    10
 );

@@ -19,11 +19,11 @@ pub struct Gmres {
     /// Restart length m: Arnoldi vectors per cycle (doubled after a cycle that reduced the
     /// residual by less than a factor of 2, up to the larger of m and the cycle whose vectors
     /// take 128 MB).
-    #[param(default = 30, min = 1)]
+    #[param(default = 30, min = 1, max = 10_000)]
     pub restart: usize,
     /// Augmentation vectors k of LGMRES(m, k): the last k cycles' updates join each cycle's
     /// space (0: plain restarted GMRES(m), which can stagnate on these matrices).
-    #[param(default = 3)]
+    #[param(default = 3, max = 1_000)]
     pub augment: usize,
     /// Preconditioner.
     #[param(default = Box::new(Ic0::default()))]
@@ -198,5 +198,8 @@ krylov_spec!(
         s.augment,
         s.preconditioner.label()
     ),
-    super::Method::Gmres(s.restart, s.augment)
+    super::Method::Gmres(s.restart, s.augment),
+    // The Arnoldi basis and its preconditioned directions, the augmentation vectors and their
+    // images, r and w.
+    2 * (s.restart + s.augment) + 2
 );
