@@ -18,6 +18,7 @@ use crate::scene::Scene;
 mod boundary;
 mod chatter;
 mod guess;
+pub mod immobile;
 pub mod pressure;
 pub(crate) mod transport;
 
@@ -32,6 +33,7 @@ mod width;
 pub use boundary::{Boundary, BoundaryFace, SegmentReport, segment_faces};
 pub use chatter::{CHATTER_REVERSALS, ChangeReport};
 pub use guess::MAX_GUESS_ORDER;
+pub use immobile::{Immobile, Side};
 pub use sliding::SlidingReport;
 pub use state::{ChannelFields, MassBalance, PhaseTimes, Scales, State, Stats};
 use state::{Physics, PressureSystem, Workspace};
@@ -309,7 +311,10 @@ impl<'s> Simulation<'s> {
         let (mut p_in, mut n_in, mut p_out, mut n_out) = (0.0, 0usize, 0.0, 0usize);
         for (k, f) in b.faces.iter().enumerate() {
             if f.inlet {
-                let t = self.work.mob[f.cell] * f.half;
+                let t = self
+                    .system
+                    .trans
+                    .boundary_half(f, &self.work.mob, &self.grid);
                 let over = if t > 0.0 { b.q_in[k] / t } else { 0.0 };
                 p_in += self.state.p_dev[f.cell] + over;
                 n_in += 1;

@@ -74,6 +74,17 @@ impl Simulation<'_> {
                 ),
             ));
         }
+        if self.state.immobile.is_some() {
+            let packed = vec![sc.particles.max_concentration; self.state.c.len()];
+            self.work.mob_pack.resize(packed.len(), 0.0);
+            sc.packing.hydraulic_mobility(
+                &pctx,
+                sc.rheology.as_ref(),
+                &self.channel.w,
+                &packed,
+                &mut self.work.mob_pack,
+            );
+        }
         if self.physics.gravity_on {
             let z = self.scales.density_ratio - 1.0;
             for (r, c) in self.work.rho.iter_mut().zip(&self.state.c) {
@@ -113,6 +124,14 @@ impl Simulation<'_> {
             inlet: &self.channel.inlet,
             source: (!self.work.source.is_empty()).then_some(&self.work.source[..]),
             boundary: self.boundary.as_ref(),
+            immobile: self
+                .state
+                .immobile
+                .as_ref()
+                .map(|field| pressure::ImmobileInputs {
+                    field,
+                    mob_pack: &self.work.mob_pack,
+                }),
         };
         pressure::assemble(
             &inp,
@@ -189,6 +208,14 @@ impl Simulation<'_> {
             inlet: &self.channel.inlet,
             source: None,
             boundary: self.boundary.as_ref(),
+            immobile: self
+                .state
+                .immobile
+                .as_ref()
+                .map(|field| pressure::ImmobileInputs {
+                    field,
+                    mob_pack: &self.work.mob_pack,
+                }),
         };
         pressure::face_fluxes(
             &inp,

@@ -42,6 +42,18 @@ pub struct PressureInputs<'a> {
     /// Inlet and outlet segments (None: the whole left edge takes `inlet`, the whole right
     /// edge is the outlet).
     pub boundary: Option<&'a super::Boundary>,
+    /// Immobile particles and the mobility of their pack per cell (None: none; `mob` is then
+    /// the whole cell's and the face mobility the harmonic mean).
+    pub immobile: Option<ImmobileInputs<'a>>,
+}
+
+/// The immobile field of an assembly (docs/model.md "Immobile particles").
+#[derive(Clone, Copy)]
+pub struct ImmobileInputs<'a> {
+    /// The packs.
+    pub field: &'a super::Immobile,
+    /// The mobility of a packed cell, M(w, C_max) from the packing closure.
+    pub mob_pack: &'a [f64],
 }
 
 /// Discrete hydrostatic pressure of every column, p_h(i, 0) = -Bu rho dy / 2 and
@@ -72,6 +84,9 @@ pub struct Transmissibility {
     pub ty: Vec<f64>,
     /// A row of face terms (assembly workspace).
     row: Vec<f64>,
+    /// With immobile particles: every cell's half-cell resistances \[west, east, south, north\]
+    /// (empty otherwise).
+    pub half: Vec<super::immobile::HalfResistances>,
 }
 
 impl Transmissibility {
@@ -81,6 +96,7 @@ impl Transmissibility {
             tx: vec![0.0; g.xfaces()],
             ty: vec![0.0; g.yfaces()],
             row: vec![0.0; g.nx + 1],
+            half: Vec::new(),
         }
     }
 
@@ -92,6 +108,51 @@ impl Transmissibility {
             ny: g.ny,
             tx: &self.tx,
             ty: &self.ty,
+        }
+    }
+
+    /// Fills both from the half-cell resistances of cells with immobile particles: a face's
+    /// transmissibility is its length over the sum of its two half-cells' resistances (the
+    /// outlet's over the last cell's east half-cell).
+    fn compute_immobile(&mut self, g: &Grid, mob: &[f64], im: ImmobileInputs<'_>) {
+        let (nx, ny) = (g.nx, g.ny);
+        self.half.clear();
+        self.half.extend((0..nx * ny).map(|k| {
+            im.field
+                .half_resistances(k, mob[k], im.mob_pack[k], (g.dx, g.dy))
+        }));
+        let h = &self.half;
+        for j in 0..ny {
+            let t = &mut self.tx[j * (nx + 1)..(j + 1) * (nx + 1)];
+            let o = j * nx;
+            t[0] = 0.0;
+            for i in 1..nx {
+                t[i] = g.dy / (h[o + i - 1][1] + h[o + i][0]);
+            }
+            t[nx] = g.dy / h[o + nx - 1][1];
+        }
+        self.ty[..nx].fill(0.0);
+        self.ty[ny * nx..].fill(0.0);
+        for j in 1..ny {
+            for i in 0..nx {
+                let (d, u) = ((j - 1) * nx + i, j * nx + i);
+                self.ty[j * nx + i] = g.dx / (h[d][3] + h[u][2]);
+            }
+        }
+    }
+
+    /// The half-cell transmissibility of boundary face `f` (the face's length over its cell's
+    /// half-cell resistance towards it).
+    pub(crate) fn boundary_half(&self, f: &super::BoundaryFace, mob: &[f64], g: &Grid) -> f64 {
+        if self.half.is_empty() {
+            return mob[f.cell] * f.half;
+        }
+        let r = &self.half[f.cell];
+        match (f.y_face, f.sign > 0.0) {
+            (false, true) => g.dy / r[0],
+            (false, false) => g.dy / r[1],
+            (true, true) => g.dx / r[2],
+            (true, false) => g.dx / r[3],
         }
     }
 
@@ -132,7 +193,13 @@ pub fn assemble(
 ) {
     let g = inp.grid;
     let (nx, ny) = (g.nx, g.ny);
-    t.compute(g, inp.mob);
+    match inp.immobile {
+        None => {
+            t.half.clear();
+            t.compute(g, inp.mob);
+        }
+        Some(im) => t.compute_immobile(g, inp.mob, im),
+    }
     match inp.source {
         Some(s) => rhs.copy_from_slice(s),
         None => rhs.fill(0.0),
@@ -151,7 +218,7 @@ pub fn assemble(
             if f.inlet {
                 rhs[f.cell] += b.q_in[k];
             } else {
-                let tf = inp.mob[f.cell] * f.half;
+                let tf = t.boundary_half(f, inp.mob, g);
                 if f.y_face {
                     t.ty[f.face] = tf;
                 } else {
@@ -219,6 +286,7 @@ pub fn faces_without_gravity(
         inlet,
         source,
         boundary: None,
+        immobile: None,
     };
     let (mut b, mut p_out) = (vec![0.0; grid.cells()], vec![0.0; grid.ny]);
     let mut t = Transmissibility::new(grid);
@@ -256,7 +324,12 @@ pub fn face_fluxes(
         let (o, f) = (j * nx, j * (nx + 1));
         let (q, tx) = (&mut qx[f..f + nx + 1], &t.tx[f..f + nx + 1]);
         q[0] = inp.inlet[j];
-        p_in[j] = p[o] + inp.inlet[j] / (inp.mob[o] * 2.0 * rx);
+        p_in[j] = p[o]
+            + if t.half.is_empty() {
+                inp.inlet[j] / (inp.mob[o] * 2.0 * rx)
+            } else {
+                inp.inlet[j] * t.half[o][0] / g.dy
+            };
         let pr = &pd[o..o + nx];
         if grav {
             let hr = &p_h[o..o + nx];

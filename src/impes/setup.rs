@@ -222,6 +222,7 @@ impl State {
             b_changes: BridgingChanges::default(),
             guess: Guess::new(sc.numerics.guess_order, n),
             lag: (sc.numerics.pressure_tol > 0.0).then(PressureLag::default),
+            immobile: None,
             slide: (sc.numerics.bridging_evaluation == crate::scene::BridgingEvaluation::Sliding
                 && matches!(sc.bridging.dependence(), Dependence::Flow(_)))
             .then(super::sliding::SlideMemory::default),
@@ -299,6 +300,7 @@ impl Workspace {
             beds: Vec::new(),
             bed_tau: Vec::new(),
             bed_pickup: Vec::new(),
+            mob_pack: Vec::new(),
             sliding: (flow_faces > 0
                 && sc.numerics.bridging_evaluation == crate::scene::BridgingEvaluation::Sliding)
                 .then(|| super::sliding::Sliding::new(flow_faces, grid.cells())),

@@ -116,6 +116,10 @@ pub struct State {
     pub(crate) dt_last: f64,
     /// Time each cell was first exposed to fluid \[s\] (leak-off only).
     pub(crate) exposure: Vec<f64>,
+    /// Immobile particles, a field of their own (docs/model.md "Immobile particles"; None:
+    /// every particle is in the suspension `c`).
+    #[serde(default)]
+    pub immobile: Option<super::Immobile>,
     /// Mass balance.
     pub mass: MassBalance,
 }
@@ -185,6 +189,8 @@ pub(crate) struct PressureSystem {
 /// Scratch of the time loop, allocated once.
 pub(crate) struct Workspace {
     pub mob: Vec<f64>,
+    /// With immobile particles: the mobility of a packed cell, M(w, C_max).
+    pub mob_pack: Vec<f64>,
     pub rho: Vec<f64>,
     pub source: Vec<f64>,
     pub leak: Vec<f64>,
