@@ -438,6 +438,7 @@ impl<'s> Simulation<'s> {
         let dt = self.time_step(c_in, dt_max)?;
         self.sliding_apply(dt);
         self.advance(dt, c_in)?;
+        self.deposit(dt);
         self.erode(dt);
         self.stats.times.transport += t0.elapsed().as_secs_f64();
         self.state.time += dt;
@@ -506,6 +507,7 @@ impl<'s> Simulation<'s> {
     /// The step's transport; `self.work.extent` must hold the row ranges of the current C
     /// (`stable_dt`, just before it in `step`, finds them).
     fn advance(&mut self, dt: f64, c_in: f64) -> Result<()> {
+        let open = self.open_capacity();
         let sc = self.scene;
         let bridged = self.physics.bridging_dep != Dependence::Never;
         let (bx, by) = self.state.face_b.split_at(self.grid.xfaces());
@@ -525,6 +527,11 @@ impl<'s> Simulation<'s> {
             settling,
             cmax: sc.particles.max_concentration,
             boundary: self.boundary.as_ref(),
+        };
+        let cap = if open {
+            &self.work.cap_open
+        } else {
+            &self.channel.cap
         };
         let tr = &mut self.work.transport;
         tr.limited = 0;
@@ -549,7 +556,7 @@ impl<'s> Simulation<'s> {
                 .stage(
                     &self.grid,
                     inp_m,
-                    &self.channel.cap,
+                    cap,
                     h,
                     out_m,
                     out_zero,

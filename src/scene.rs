@@ -204,6 +204,21 @@ crate::choice! {
 }
 
 crate::choice! {
+    /// How particles that no longer move are carried (`numerics.packs`, docs/model.md
+    /// "Immobile particles").
+    #[derive(Default)]
+    pub enum Packs {
+        /// In the suspension: a cell behind a bridge fills to C_max as a suspension whose
+        /// mobility is the packing closure's at its mean C (the paper's scenes).
+        #[default]
+        Suspension = "suspension",
+        /// As a field of their own: the particle flux that a bridged face (or a full pack)
+        /// stops deposits into a pack against that face, whose resistance follows its volume.
+        Immobile = "immobile",
+    }
+}
+
+crate::choice! {
     /// Slope limiter of the MUSCL reconstruction; all satisfy phi(r) <= min(phi_max, 2r) with
     /// phi_max <= 2, which the CFL bound of the transport relies on ([`Limiter::face_factor`]).
     #[derive(Default)]
@@ -316,6 +331,11 @@ pub struct Numerics {
     /// `sliding` (docs/model.md "Sliding-mode evaluation").
     #[param]
     pub bridging_evaluation: BridgingEvaluation,
+    /// How particles arrested behind a bridge are carried: `suspension` (a cell fills to
+    /// C_max as a suspension) or `immobile` (a pack of their own against the arresting face,
+    /// docs/model.md "Immobile particles").
+    #[param]
+    pub packs: Packs,
 }
 
 /// Output settings.

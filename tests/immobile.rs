@@ -2,7 +2,9 @@
 //! "Immobile particles"): prescribed packs in a clean uniform channel, pressure only. A pack's
 //! resistance must follow the particle volume it holds and its shape, not the cells it falls on.
 
-use proppant::closures::packing::KozenyCarman;
+mod common;
+
+use proppant::closures::packing::{KozenyCarman, PackingContext};
 use proppant::impes::{Immobile, Side, Simulation};
 use proppant::scene::Scene;
 
@@ -212,5 +214,146 @@ fn a_bed_along_the_flow_converges_to_the_aligned_value() {
     assert!(
         errs[2] < 2.0 * own && errs[2] < errs[1],
         "cut meshes against the aligned limit: {errs:?} (aligned: {own:e})"
+    );
+}
+
+/// Rung 2, the pack grows from the arrested flux in one dimension: the linear-neutral scene
+/// (linear channel w = 1 - 0.7 x, C_in = 0.05 for 1830 s, kinematic bridging at w* = 2.5 d) run
+/// for 3600 s on nx x 3 cells with `numerics.packs = "immobile"`, against its sharp-front
+/// solution. The suspension travels with the fluid (neutral particles, steady flow); injection
+/// ends before its head reaches the bridge, so at t the slug lies between the tail x_t, where
+/// V(x_t) = t - t_inj (V(x) = x - 0.35 x^2: the channel's volume to x per unit height, inlet
+/// flux 1), and the pack's front x_f; the pack, at C_max from x_f to the bridge x_b, holds the
+/// injected particles I = C_in t_inj less the slug's: C_max (V(x_b) - V(x_f)) + C_in (V(x_f) -
+/// V(x_t)) = I. Delta p = int_0^1 dx / M(x), with M the clean fluid's w^3 / 12, the slug's
+/// w^3 / (12 mu_r(C_in)) and the pack's w k / w0^2 (Kozeny-Carman), from the scene's closures.
+/// The bridge is the mesh's (the first face where the criterion arrests): its place is the
+/// criterion's discretisation, not the pack's. Measured before the field existed: 4690 at
+/// nx = 150 (7% low, `packs = "suspension"`).
+#[test]
+fn a_pack_grows_to_the_sharp_front_solution_in_one_dimension() {
+    let errs: Vec<f64> = [150, 301, 601]
+        .iter()
+        .map(|&nx| {
+            let sets = [
+                format!("grid.nx={nx}"),
+                "grid.ny=3".to_string(),
+                "numerics.end_time=3600".to_string(),
+                "numerics.packs=immobile".to_string(),
+                "numerics.pressure_tol=0".to_string(),
+            ];
+            let sc = common::paper_scene_with("linear-neutral-standard", &sets);
+            let sim = Simulation::new(&sc).unwrap();
+            let ib = (0..=nx)
+                .find(|&i| sim.bx()[sim.grid.xface(i, 1)] == 0.0)
+                .unwrap();
+            let end = proppant::run::run_scene(&sc, &proppant::run::RunOptions::default())
+                .unwrap();
+            let got = end.pressure_drop.dimensionless;
+            // The particles the run injected (per unit height: over h = 0.2), which its inlet
+            // discretisation sets; the sharp front takes the same.
+            let injected = end.mass_balance.terms.injected / 0.2;
+            let want = sharp_front(&sc, ib as f64 / nx as f64, 0.9, injected);
+            let e = (got - want) / want;
+            eprintln!("nx = {nx}: dp {got:.2}, sharp front {want:.2}, error {e:+.4}, injected {injected:.6}");
+            e.abs()
+        })
+        .collect();
+    // Within 1% at nx = 150 (the tolerance; measured 0.19%), and within 0.5% on every
+    // mesh: the errors, 0.1-0.2%, do not fall further at this Courant number (they change sign
+    // between 301 and 601 cells and move by the same amount with the step: the deposition is
+    // split from the transport at first order, and a front cell completes at a discrete event),
+    // so no order is asserted; with the suspension they were -8.0%, -3.0% and -0.15%.
+    assert!(errs[0] < 0.01, "nx = 150: {errs:?}");
+    assert!(errs.iter().all(|e| *e < 5e-3), "{errs:?}");
+}
+
+/// Delta p of the sharp-front solution at the nondimensional time t (see the test above).
+fn sharp_front(sc: &Scene, xb: f64, t: f64, i_total: f64) -> f64 {
+    let r = 0.3;
+    let w = |x: f64| 1.0 - (1.0 - r) * x;
+    let v = |x: f64| x - 0.5 * (1.0 - r) * x * x;
+    let v_inv = |y: f64| {
+        // x - 0.35 x^2 = y on [0, 1].
+        let a = 0.5 * (1.0 - r);
+        (1.0 - (1.0 - 4.0 * a * y).sqrt()) / (2.0 * a)
+    };
+    let (cin, cmax) = (0.05, 0.65);
+    let t_inj = 1830.0 / 4000.0;
+    let xt = v_inv(t - t_inj);
+    let vf = (cmax * v(xb) - cin * v(xt) - i_total) / (cmax - cin);
+    let xf = v_inv(vf);
+    assert!(xt < xf && xf < xb, "{xt} {xf} {xb}");
+    let ctx = PackingContext {
+        max_concentration: cmax,
+        diameter: sc.particles.diameter,
+        width_scale: sc.channel.width_scale,
+    };
+    let mob = |x: f64, c: f64| {
+        let mut out = [0.0];
+        sc.packing
+            .hydraulic_mobility(&ctx, sc.rheology.as_ref(), &[w(x)], &[c], &mut out);
+        out[0]
+    };
+    // Simpson on each piece.
+    let piece = |a: f64, b: f64, c: f64| {
+        let n = 2000;
+        let h = (b - a) / n as f64;
+        (0..=n)
+            .map(|k| {
+                let wgt = if k == 0 || k == n {
+                    1.0
+                } else if k % 2 == 1 {
+                    4.0
+                } else {
+                    2.0
+                };
+                wgt / mob(a + k as f64 * h, c)
+            })
+            .sum::<f64>()
+            * h
+            / 3.0
+    };
+    piece(0.0, xt, 0.0) + piece(xt, xf, cin) + piece(xf, xb, cmax) + piece(xb, 1.0, 0.0)
+}
+
+/// In two dimensions, with gravity and slumping sand (linear-sand-standard at 60 x 20, to the
+/// end of its injection): the particle volume, mobile plus immobile, is conserved to round-off,
+/// every pack fraction lies in [0, 1], and the suspension in every open part stays within
+/// [0, C_max].
+#[test]
+fn packs_conserve_particles_and_stay_bounded_in_two_dimensions() {
+    let sc = common::paper_scene(
+        "linear-sand-standard",
+        &["numerics.packs=immobile", "numerics.pressure_tol=0"],
+    );
+    let mut sim = Simulation::new(&sc).unwrap();
+    let t_end = sim.end_time();
+    let cmax = sc.particles.max_concentration;
+    let mut packed_steps = 0;
+    while sim.state.time < t_end * (1.0 - 1e-12) {
+        sim.step(t_end - sim.state.time).unwrap();
+        let im = sim.state.immobile.as_ref().unwrap();
+        assert!(im.fraction.iter().all(|p| (0.0..=1.0).contains(p)));
+        for (c, p) in sim.state.c.iter().zip(&im.fraction) {
+            assert!(
+                *c >= 0.0 && *c <= cmax * (1.0 - p) * (1.0 + 1e-9),
+                "C {c} with phi {p}"
+            );
+        }
+        if im.fraction.iter().any(|p| *p > 0.0) {
+            packed_steps += 1;
+        }
+        let m = &sim.state.mass;
+        let err = (m.stored - m.initial - m.injected + m.outflow) / m.injected.max(1e-300);
+        assert!(
+            err.abs() < 1e-12,
+            "mass error {err:e} at step {}",
+            sim.state.step
+        );
+    }
+    assert!(
+        packed_steps > 100,
+        "the pack formed in {packed_steps} steps only"
     );
 }

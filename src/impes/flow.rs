@@ -49,11 +49,19 @@ impl Simulation<'_> {
             diameter: sc.particles.diameter,
             width_scale: sc.channel.width_scale,
         };
+        // With immobile particles the suspension fills the open part of each cell.
+        let c = match &self.state.immobile {
+            None => &self.state.c,
+            Some(im) => {
+                super::immobile::open_concentration(&self.state.c, im, &mut self.work.c_open);
+                &self.work.c_open
+            }
+        };
         sc.packing.hydraulic_mobility(
             &pctx,
             sc.rheology.as_ref(),
             &self.channel.w,
-            &self.state.c,
+            c,
             &mut self.work.mob,
         );
         // Finite and > 0.

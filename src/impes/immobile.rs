@@ -105,6 +105,144 @@ pub fn half_resistances(
     }
 }
 
+/// The concentration of the suspension in each cell's open part, C / (1 - phi) (0 in a full
+/// pack), from the cell concentrations `c` (mobile particle volume over the cell's volume).
+pub fn open_concentration(c: &[f64], im: &Immobile, out: &mut Vec<f64>) {
+    out.clear();
+    out.extend(c.iter().zip(&im.fraction).map(
+        |(&c, &phi)| {
+            if phi < 1.0 { c / (1.0 - phi) } else { 0.0 }
+        },
+    ));
+}
+
+/// The open part under which a pack is completed from the suspension upwind of it.
+const NEARLY_FULL: f64 = 1e-3;
+
+/// Whether a pack fills its cell: its open part can take no particles (to the tolerance of the
+/// conversion of a cell whose open part is full of suspension at C_max).
+fn full(phi: f64) -> bool {
+    phi >= 1.0 - 1e-9
+}
+
+impl super::Simulation<'_> {
+    /// The capacity of each cell's open part for the transport's packing limiter,
+    /// w C_max (1 - phi) (None without the field).
+    pub(super) fn open_capacity(&mut self) -> bool {
+        let Some(im) = &self.state.immobile else {
+            return false;
+        };
+        self.work.cap_open.clear();
+        self.work.cap_open.extend(
+            self.channel
+                .cap
+                .iter()
+                .zip(&im.fraction)
+                .map(|(cap, phi)| cap * (1.0 - phi.min(1.0))),
+        );
+        true
+    }
+
+    /// After the transport step `dt` (docs/model.md "Immobile particles"): the particle flux
+    /// that each interior face stops, (1 - B) |q| C_open of its upwind cell, or all of it where
+    /// the downwind cell is a full pack, leaves that cell's suspension and joins its pack
+    /// against that face; the pack swallows the suspension of the volume it takes, so a pack
+    /// growing by d phi takes w A C_max d phi of the cell's mobile particles, of which
+    /// w A (C_max - C_open) d phi are the stopped flux. A cell whose open part reaches C_max
+    /// becomes a full pack. Particle volume is conserved to round-off.
+    pub(super) fn deposit(&mut self, dt: f64) {
+        let Some(mut im) = self.state.immobile.take() else {
+            return;
+        };
+        let g = &self.grid;
+        let (nx, ny) = (g.nx, g.ny);
+        let nxf = g.xfaces();
+        let cmax = self.scene.particles.max_concentration;
+        let area = g.area();
+        let (m, b) = (&mut self.state.m, &self.state.face_b);
+        let w = &self.channel.w;
+        let mut stop = |u: usize, d: usize, q: f64, f: usize, side: Side| {
+            let phi = im.fraction[u];
+            // A downwind pack that is all but full (its open part under NEARLY_FULL of the cell,
+            // which the transport's limiter fills only geometrically) is completed from this
+            // cell's suspension, which the flow carries into it.
+            let phi_d = im.fraction[d];
+            if phi_d > 0.0 && !full(phi_d) && 1.0 - phi_d < NEARLY_FULL {
+                let need = (w[d] * cmax * (1.0 - phi_d) - m[d]).max(0.0) * area;
+                if need <= m[u] * area {
+                    m[u] -= need / area;
+                    m[d] = 0.0;
+                    im.fraction[d] = 1.0;
+                }
+            }
+            let stopped = if full(im.fraction[d]) {
+                1.0
+            } else {
+                1.0 - b[f]
+            };
+            if stopped <= 0.0 || full(phi) || m[u] <= 0.0 {
+                return;
+            }
+            let c_open = m[u] / (w[u] * (1.0 - phi));
+            let deposit = stopped * q.abs() * c_open * dt;
+            let wa = w[u] * area;
+            let room = cmax - c_open;
+            let dphi = if room > 0.0 {
+                (deposit / (wa * room))
+                    .min(1.0 - phi)
+                    .min(m[u] * area / (wa * cmax))
+            } else {
+                // The open part is already at C_max: all of it packs.
+                (m[u] / (w[u] * cmax)).min(1.0 - phi)
+            };
+            if dphi <= 0.0 {
+                return;
+            }
+            if phi == 0.0 {
+                im.side[u] = side;
+            }
+            im.fraction[u] = phi + dphi;
+            m[u] = (m[u] - dphi * w[u] * cmax).max(0.0);
+        };
+        for j in 0..ny {
+            for i in 1..nx {
+                let f = g.xface(i, j);
+                let q = self.state.qx[f];
+                let (l, r) = (j * nx + i - 1, j * nx + i);
+                if q > 0.0 {
+                    stop(l, r, q, f, Side::East);
+                } else if q < 0.0 {
+                    stop(r, l, q, f, Side::West);
+                }
+            }
+        }
+        for j in 1..ny {
+            for i in 0..nx {
+                let f = g.yface(i, j);
+                let q = self.state.qy[f];
+                let (lo, hi) = ((j - 1) * nx + i, j * nx + i);
+                if q > 0.0 {
+                    stop(lo, hi, q, nxf + f, Side::North);
+                } else if q < 0.0 {
+                    stop(hi, lo, q, nxf + f, Side::South);
+                }
+            }
+        }
+        // A cell whose open part is full of suspension at C_max is a pack.
+        for (k, phi) in im.fraction.iter_mut().enumerate() {
+            if *phi > 0.0 && !full(*phi) && m[k] >= w[k] * cmax * (1.0 - *phi) * (1.0 - 1e-9) {
+                *phi = (*phi + m[k] / (w[k] * cmax)).min(1.0);
+                m[k] = 0.0;
+            }
+        }
+        for ((c, m), w) in self.state.c.iter_mut().zip(m.iter()).zip(w) {
+            *c = m / w;
+        }
+        self.state.mass.stored = crate::kernels::sum(m) * area + im.particle_volume(w, area, cmax);
+        self.state.immobile = Some(im);
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

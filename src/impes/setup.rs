@@ -222,7 +222,8 @@ impl State {
             b_changes: BridgingChanges::default(),
             guess: Guess::new(sc.numerics.guess_order, n),
             lag: (sc.numerics.pressure_tol > 0.0).then(PressureLag::default),
-            immobile: None,
+            immobile: (sc.numerics.packs == crate::scene::Packs::Immobile)
+                .then(|| super::Immobile::new(grid.cells())),
             slide: (sc.numerics.bridging_evaluation == crate::scene::BridgingEvaluation::Sliding
                 && matches!(sc.bridging.dependence(), Dependence::Flow(_)))
             .then(super::sliding::SlideMemory::default),
@@ -301,6 +302,8 @@ impl Workspace {
             bed_tau: Vec::new(),
             bed_pickup: Vec::new(),
             mob_pack: Vec::new(),
+            cap_open: Vec::new(),
+            c_open: Vec::new(),
             sliding: (flow_faces > 0
                 && sc.numerics.bridging_evaluation == crate::scene::BridgingEvaluation::Sliding)
                 .then(|| super::sliding::Sliding::new(flow_faces, grid.cells())),

@@ -189,8 +189,11 @@ pub(crate) struct PressureSystem {
 /// Scratch of the time loop, allocated once.
 pub(crate) struct Workspace {
     pub mob: Vec<f64>,
-    /// With immobile particles: the mobility of a packed cell, M(w, C_max).
+    /// With immobile particles: the mobility of a packed cell, M(w, C_max); the capacity of
+    /// each cell's open part, w C_max (1 - phi); the concentration of the suspension in it.
     pub mob_pack: Vec<f64>,
+    pub cap_open: Vec<f64>,
+    pub c_open: Vec<f64>,
     pub rho: Vec<f64>,
     pub source: Vec<f64>,
     pub leak: Vec<f64>,
