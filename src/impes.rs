@@ -822,7 +822,7 @@ impl<'s> Simulation<'s> {
         let (nx, ny) = (g.nx, g.ny);
         let bank_c = sc.output.bank_threshold * sc.particles.max_concentration;
         let susp_c = sc.output.suspended_threshold;
-        let c = &self.state.c;
+        let c = &*self.total_concentration();
         let (mut bank, mut susp) = (0usize, 0usize);
         for &v in c {
             if v >= bank_c {
@@ -871,11 +871,29 @@ impl<'s> Simulation<'s> {
         }
     }
 
-    /// Fraction of cells at C_max (within 1e-9 relative).
+    /// Every cell's particle volume over its volume, mobile and immobile: C, plus C_max phi
+    /// where immobile particles are a field of their own (docs/model.md "Immobile particles").
+    pub fn total_concentration(&self) -> std::borrow::Cow<'_, [f64]> {
+        match &self.state.immobile {
+            None => std::borrow::Cow::Borrowed(&self.state.c),
+            Some(im) => {
+                let cmax = self.scene.particles.max_concentration;
+                std::borrow::Cow::Owned(
+                    self.state
+                        .c
+                        .iter()
+                        .zip(&im.fraction)
+                        .map(|(c, p)| c + cmax * p)
+                        .collect(),
+                )
+            }
+        }
+    }
+
+    /// Fraction of cells at C_max (within 1e-9 relative), packs included.
     pub fn packed_area_fraction(&self) -> f64 {
         let cmax = self.scene.particles.max_concentration;
-        self.state
-            .c
+        self.total_concentration()
             .iter()
             .filter(|&&c| c >= cmax * (1.0 - 1e-9))
             .count() as f64

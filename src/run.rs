@@ -339,6 +339,7 @@ fn write_map(sim: &Simulation<'_>, summary: &Summary, path: &Path) -> Result<()>
         Status::Completed => String::new(),
         s => format!("[{}] ", s.name().to_uppercase()),
     };
+    let total = sim.total_concentration();
     let map = plot::FieldMap {
         title: format!(
             "{status}{}: C at t = {};  Δp = {:.2} (dimensionless) = {:.4e} Pa",
@@ -358,7 +359,7 @@ fn write_map(sim: &Simulation<'_>, summary: &Summary, path: &Path) -> Result<()>
             summary.pressure_drop.dimensionless,
             summary.pressure_drop.pa
         ),
-        values: &sim.state.c,
+        values: &total,
         nx: sim.grid.nx,
         ny: sim.grid.ny,
         lx: sc.length,

@@ -228,6 +228,8 @@ impl Summary {
         let bank = sim.bank();
         let dp = sim.pressure_drop();
         let n = sim.state.c.len() as f64;
+        // Mobile and immobile particles alike.
+        let c = sim.total_concentration();
         Summary {
             scene: sim.scene.name.clone(),
             status: Status::Completed,
@@ -261,13 +263,9 @@ impl Summary {
                 max_predictor_error: sim.stats.max_predictor_error,
             },
             concentration: ConcentrationBlock {
-                max: sim.state.c.iter().fold(0.0, |a: f64, &b| a.max(b)),
-                min: sim
-                    .state
-                    .c
-                    .iter()
-                    .fold(f64::INFINITY, |a: f64, &b| a.min(b)),
-                mean: sim.state.c.iter().sum::<f64>() / n,
+                max: c.iter().fold(0.0, |a: f64, &b| a.max(b)),
+                min: c.iter().fold(f64::INFINITY, |a: f64, &b| a.min(b)),
+                mean: c.iter().sum::<f64>() / n,
             },
             bridging: BridgingBlock {
                 criterion: sim.scene.bridging.typetag_name().to_string(),

@@ -44,7 +44,8 @@ fn arrays(sim: &Simulation<'_>) -> Vec<Array> {
         Array {
             name: "C",
             components: 1,
-            values: sim.state.c.clone(),
+            // Mobile and immobile particles alike (docs/model.md "Immobile particles").
+            values: sim.total_concentration().into_owned(),
         },
         Array {
             name: "p",
