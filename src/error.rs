@@ -147,25 +147,33 @@ impl Error {
 /// that never ends (`/dev/zero`), is refused after `limit` bytes with its size named.
 pub fn read_text(path: &std::path::Path, limit: u64, what: &str) -> Result<String> {
     use std::io::Read;
+    // Only regular files: opening a FIFO or a device would block or never end, and what they
+    // hold is not a file the user can fix. Content that cannot be the file asked for is bad
+    // input (a scene error, exit 2), not an I/O failure.
+    let meta = std::fs::metadata(path).map_err(|e| Error::io(path, e))?;
+    if !meta.is_file() {
+        return Err(Error::Scene(format!(
+            "{}: not a regular file; expected {what}",
+            path.display()
+        )));
+    }
     let f = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
     let mut bytes = Vec::new();
     f.take(limit + 1)
         .read_to_end(&mut bytes)
         .map_err(|e| Error::io(path, e))?;
     if bytes.len() as u64 > limit {
-        return Err(Error::io(
-            path,
-            std::io::Error::other(format!(
-                "larger than {} MB, too large for {what}",
-                limit / 1_000_000
-            )),
-        ));
+        return Err(Error::Scene(format!(
+            "{}: larger than {} MB, too large for {what}",
+            path.display(),
+            limit / 1_000_000
+        )));
     }
     String::from_utf8(bytes).map_err(|_| {
-        Error::io(
-            path,
-            std::io::Error::other(format!("not UTF-8 text; expected {what}")),
-        )
+        Error::Scene(format!(
+            "{}: not UTF-8 text; expected {what}",
+            path.display()
+        ))
     })
 }
 

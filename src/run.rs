@@ -402,6 +402,45 @@ pub fn memory_estimate(scene: &Scene) -> u64 {
     (fields + solver + 8.0 * 6.0 * n) as u64
 }
 
+/// What `check` verifies beyond the scene's own validation, as `run` does before it starts: the
+/// memory estimate, the set-up (the scales it derives and their keys), and the work estimate.
+pub fn preflight(scene: &Scene, max_memory: Option<u64>) -> Result<()> {
+    refuse_if_too_big(scene, max_memory)?;
+    Simulation::new(scene)?;
+    refuse_endless(scene)
+}
+
+/// Refuses a run that cannot finish within `numerics.max_steps`: the first step's bound (after
+/// the first pressure solve, on a set-up of its own so the run is unchanged) is at least every
+/// later one's wherever the particles spread into more cells, so the end time over it is a
+/// lower estimate of the steps.
+fn refuse_endless(scene: &Scene) -> Result<()> {
+    let mut probe = Simulation::new(scene)?;
+    if probe.solve_pressure().is_err() {
+        // The run's own first solve fails the same way, and reports it with its outputs.
+        return Ok(());
+    }
+    let c_in = if scene.injection.inlets.is_empty() {
+        scene.injection.concentration
+    } else {
+        0.0
+    };
+    let stages = (scene.numerics.stages - 1) as f64;
+    let t_end = probe.end_time();
+    let dt = (probe.stable_dt(c_in) * stages).min(t_end);
+    let steps = t_end / dt;
+    let max = scene.numerics.max_steps as f64;
+    if !(steps <= max) {
+        return Err(Error::Scene(format!(
+            "numerics.max_steps: this run needs at least {steps:.2e} steps (the first step is at most {:.3e} s of the {:.3e} s to simulate, numerics.end_time or injection.duration), more than numerics.max_steps = {}; check numerics.end_time, injection.duration, numerics.cfl, the inlet rate and the particles' settling velocity",
+            dt * probe.scales.time,
+            scene.end_time(),
+            scene.numerics.max_steps
+        )));
+    }
+    Ok(())
+}
+
 /// MemAvailable of /proc/meminfo \[bytes\], if it can be read.
 pub fn available_memory() -> Option<u64> {
     let text = std::fs::read_to_string("/proc/meminfo").ok()?;
@@ -529,6 +568,9 @@ pub fn run_scene_from(scene: &Scene, opts: &RunOptions, resume: Option<Resume>) 
         None
     };
     refuse_if_too_big(scene, opts.max_memory)?;
+    if resume.is_none() {
+        refuse_endless(scene)?;
+    }
     let mut dir = match &opts.out {
         Some(d) => Some(RunDir::prepare(d)?),
         None => None,

@@ -124,7 +124,9 @@ fn a_failed_run_says_so() {
         &[
             "grid.nx=20".into(),
             "grid.ny=6".into(),
-            "numerics.max_steps=5".into(),
+            // The run takes 82 steps; the first step's bound foresees 20, so 30 passes the
+            // work estimate and stops the run part way (5 was refused before it started).
+            "numerics.max_steps=30".into(),
         ],
     );
     let dir = tmp("failed");

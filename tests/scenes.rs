@@ -216,10 +216,37 @@ fn what_a_new_user_met_is_refused_or_fixed() {
             .to_string();
         assert!(e.contains(want), "{file}: {e}");
     }
-    let e = Scene::load(Path::new("/dev/zero"), &[])
-        .unwrap_err()
-        .to_string();
-    assert!(e.contains("larger than 16 MB"), "{e}");
+    // Only regular files are read: a device or a FIFO (which blocked `check` and `run` until a
+    // writer came) is refused at once, and content that cannot be a scene is a scene error
+    // (exit 2), like the rest of bad input.
+    let e = Scene::load(Path::new("/dev/zero"), &[]).unwrap_err();
+    assert!(e.to_string().contains("not a regular file"), "{e}");
+    let tmp = std::env::temp_dir().join(format!("proppant-files-{}", std::process::id()));
+    std::fs::create_dir_all(&tmp).unwrap();
+    let fifo = tmp.join("scene.fifo");
+    let made = std::process::Command::new("mkfifo")
+        .arg(&fifo)
+        .status()
+        .unwrap();
+    assert!(made.success());
+    let e = Scene::load(&fifo, &[]).unwrap_err();
+    assert!(e.to_string().contains("not a regular file"), "{e}");
+    let big = tmp.join("big.toml");
+    std::fs::write(&big, vec![b'#'; 16_000_001]).unwrap();
+    let e = Scene::load(&big, &[]).unwrap_err();
+    assert!(
+        matches!(e, proppant::error::Error::Scene(_))
+            && e.to_string().contains("larger than 16 MB"),
+        "{e:?}"
+    );
+    let binary = tmp.join("binary.toml");
+    std::fs::write(&binary, [0xff, 0xfe, 0x00, 0x80]).unwrap();
+    let e = Scene::load(&binary, &[]).unwrap_err();
+    assert!(
+        matches!(e, proppant::error::Error::Scene(_)) && e.to_string().contains("not UTF-8"),
+        "{e:?}"
+    );
+    let _ = std::fs::remove_dir_all(&tmp);
     let viscous = common::scene(&base, &["fluid.viscosity=1e308"]);
     let e = proppant::impes::Simulation::new(&viscous)
         .err()

@@ -251,7 +251,7 @@ struct Stops {
     checkpoint_every: Option<Every>,
     /// Stop at the first step ending at or after this simulated time (seconds), with a checkpoint
     /// (exit code 130).
-    #[arg(long, value_name = "SECONDS")]
+    #[arg(long, value_name = "SECONDS", value_parser = parse_seconds)]
     until: Option<f64>,
     /// Refuse to start a run whose estimated memory exceeds this (bytes, or with K, M, G);
     /// default: the machine's available memory.
@@ -283,6 +283,23 @@ fn parse_every(s: &str) -> Result<Every, String> {
     }
 }
 
+fn parse_seconds(s: &str) -> Result<f64, String> {
+    match s
+        .trim()
+        .strip_suffix('s')
+        .unwrap_or(s.trim())
+        .trim()
+        .parse::<f64>()
+    {
+        Ok(v) if v.is_finite() && v >= 0.0 => Ok(v),
+        _ => Err(format!("expected simulated seconds >= 0, got `{s}`")),
+    }
+}
+
+/// The largest `--max-memory`: 1 PB (above it the limit means nothing on any machine, and a
+/// float of that size no longer converts to bytes).
+const MAX_MEMORY_LIMIT: f64 = 1e15;
+
 fn parse_bytes(s: &str) -> Result<u64, String> {
     let t = s.trim();
     let (num, mult) = match t.chars().last() {
@@ -295,8 +312,10 @@ fn parse_bytes(s: &str) -> Result<u64, String> {
         .trim()
         .parse()
         .map_err(|_| format!("expected bytes (e.g. 4G, 500M), got `{s}`"))?;
-    if v.is_finite() && v > 0.0 {
+    if v.is_finite() && v > 0.0 && v * mult <= MAX_MEMORY_LIMIT {
         Ok((v * mult) as u64)
+    } else if v.is_finite() && v > 0.0 {
+        Err(format!("expected at most 1000000G, got `{s}`"))
     } else {
         Err(format!("expected bytes > 0, got `{s}`"))
     }
@@ -479,6 +498,8 @@ fn dispatch(cli: Cli) -> anyhow::Result<String> {
         Some(Command::SweepTask { dir, index }) => crate::sweep::task(&dir, index),
         Some(Command::Check { scene, sets }) => {
             let sc = load_scene(&scene, &sets)?;
+            // What `run` checks before it starts: memory, set-up, work.
+            proppant::run::preflight(&sc, None)?;
             Ok(format!(
                 "# {}: valid\n{}",
                 scene.display(),
@@ -622,8 +643,12 @@ fn dispatch(cli: Cli) -> anyhow::Result<String> {
             export,
         }) => {
             let sc = load_scene(&scene, &sets)?;
-            if let Some(t) = at.iter().find(|t| !(t.is_finite() && **t >= 0.0)) {
-                bail!("--at: expected times >= 0 [s], got {t}");
+            let t_end = sc.end_time();
+            if let Some(t) = at
+                .iter()
+                .find(|t| !(t.is_finite() && **t >= 0.0 && **t <= t_end))
+            {
+                bail!("--at: expected times in [0, {t_end}] s (the scene's end time), got {t}");
             }
             let times = if at.is_empty() {
                 vec![0.0, sc.end_time()]

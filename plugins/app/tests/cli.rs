@@ -740,3 +740,83 @@ fn slot_and_field_scenes_run() {
     cli(&["check", field.to_str().unwrap()]).unwrap();
     let _ = std::fs::remove_dir_all(&out);
 }
+
+/// A run that cannot finish within `numerics.max_steps` (a step bound of 1e-299 s, or an end
+/// time of 1e300 s) is refused before it starts, by `run` and by `check` alike, naming the key
+/// (both ran until max_steps = 1e7 before), and a FIFO given as the scene is refused at once
+/// instead of blocking.
+#[test]
+fn endless_runs_and_special_files_are_refused_at_once() {
+    let root = common::root();
+    let s = root.join("examples/scenes/linear-sand-standard.toml");
+    let out = std::env::temp_dir().join(format!("proppant-endless-{}", std::process::id()));
+    for set in [
+        "numerics.end_time=1e300",
+        "numerics.cfl=1e-300",
+        "numerics.end_time=1e9",
+    ] {
+        for cmd in ["run", "check"] {
+            let mut args = vec![cmd, s.to_str().unwrap(), "--set", set];
+            args.extend(["--set", "grid.nx=40", "--set", "grid.ny=14"]);
+            if cmd == "run" {
+                args.extend(["--quiet", "--out", out.to_str().unwrap()]);
+            }
+            let t0 = std::time::Instant::now();
+            let e = cli(&args).expect_err(set);
+            assert!(
+                format!("{e:#}").contains("numerics.max_steps: this run needs at least"),
+                "{cmd} {set}: {e:#}"
+            );
+            // A scene error: exit code 2.
+            assert!(
+                matches!(
+                    e.downcast_ref::<proppant::error::Error>(),
+                    Some(proppant::error::Error::Scene(_))
+                ),
+                "{cmd} {set}: {e:?}"
+            );
+            assert!(t0.elapsed().as_secs() < 10, "{cmd} {set}: not at once");
+        }
+    }
+    assert!(!out.exists(), "a refused run left {}", out.display());
+    let fifo = std::env::temp_dir().join(format!("proppant-fifo-{}", std::process::id()));
+    assert!(
+        std::process::Command::new("mkfifo")
+            .arg(&fifo)
+            .status()
+            .unwrap()
+            .success()
+    );
+    let e = cli(&["check", fifo.to_str().unwrap()]).unwrap_err();
+    assert!(format!("{e:#}").contains("not a regular file"), "{e:#}");
+    let _ = std::fs::remove_file(&fifo);
+}
+
+/// Options that were accepted silently: `--until nan`, a `--max-memory` no machine has, and
+/// `solvers --at` beyond the scene's end.
+#[test]
+fn out_of_range_options_are_refused() {
+    let s = common::root().join("examples/scenes/linear-sand-standard.toml");
+    let s = s.to_str().unwrap();
+    for (args, want) in [
+        (
+            vec!["run", s, "--until", "nan"],
+            "expected simulated seconds >= 0",
+        ),
+        (
+            vec!["run", s, "--until=-5"],
+            "expected simulated seconds >= 0",
+        ),
+        (
+            vec!["run", s, "--max-memory", "99999999999999999999G"],
+            "expected at most 1000000G",
+        ),
+        (
+            vec!["solvers", s, "--at", "1e300"],
+            "--at: expected times in [0,",
+        ),
+    ] {
+        let e = cli(&args).expect_err(&args.join(" "));
+        assert!(format!("{e:#}").contains(want), "{args:?}: {e:#}");
+    }
+}
