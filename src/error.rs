@@ -118,6 +118,9 @@ pub enum Error {
     /// The run stopped before its end (SIGINT, SIGTERM or `--until`), with a checkpoint.
     #[error("{0}")]
     Interrupted(String),
+    /// Some runs of a batch (a sweep's points) failed or are missing; the others completed.
+    #[error("{0}")]
+    Incomplete(String),
 }
 
 impl Error {
@@ -126,7 +129,7 @@ impl Error {
     pub fn exit_code(&self) -> u8 {
         match self {
             Error::Scene(_) | Error::Param(_) => 2,
-            Error::Solver { .. } | Error::Run { .. } => 3,
+            Error::Solver { .. } | Error::Run { .. } | Error::Incomplete(_) => 3,
             Error::Io { .. } => 4,
             Error::Interrupted(_) => 130,
         }

@@ -332,6 +332,21 @@ pub fn run(path: &Path, out: &Path, jobs: usize, sets: &[String]) -> anyhow::Res
     if !failures.is_empty() {
         let _ = writeln!(report, "not completed:\n  {}", failures.join("\n  "));
     }
+    // The exit code says whether every point completed: 130 after an interrupt (rerun to
+    // continue), 3 when a point failed, as for `run`.
+    let done = points
+        .iter()
+        .filter(|p| completed(&runs.join(&p.id), p))
+        .count();
+    if done < points.len() {
+        let msg = format!("{report}{} of {} point(s) completed", done, points.len());
+        return Err(if proppant::interrupt::requested() {
+            proppant::Error::Interrupted(format!("{msg}; interrupted: rerun the sweep to continue"))
+        } else {
+            proppant::Error::Incomplete(msg)
+        }
+        .into());
+    }
     Ok(report)
 }
 
@@ -468,10 +483,23 @@ pub fn collect_points(points: &[Point], out: &Path, x: Option<&str>) -> anyhow::
     Ok(s)
 }
 
-/// `proppant sweep FILE --collect`.
+/// `proppant sweep FILE --collect`: exit code 3 when a point is missing or did not complete.
 pub fn collect(path: &Path, out: &Path, sets: &[String]) -> anyhow::Result<String> {
     let (points, x) = points(path, sets)?;
-    collect_points(&points, out, x.as_deref())
+    let report = collect_points(&points, out, x.as_deref())?;
+    let runs = out.join("runs");
+    let done = points
+        .iter()
+        .filter(|p| completed(&runs.join(&p.id), p))
+        .count();
+    if done < points.len() {
+        return Err(proppant::Error::Incomplete(format!(
+            "{report}{done} of {} point(s) completed",
+            points.len()
+        ))
+        .into());
+    }
+    Ok(report)
 }
 
 /// Options of `--slurm`.

@@ -42,6 +42,16 @@ fn a_rerun_redoes_only_the_unfinished_points() {
         text.replace("\"status\": \"completed\"", "\"status\": \"failed\""),
     )
     .unwrap();
+    // With points missing or failed, --collect builds the table and exits 3 (it exited 0).
+    let e = sweep::collect(&file, &out, &[]).unwrap_err();
+    let code = e
+        .downcast_ref::<proppant::Error>()
+        .map(proppant::Error::exit_code);
+    assert_eq!(code, Some(3), "{e:#}");
+    assert!(
+        format!("{e:#}").contains("2 of 4 point(s) completed"),
+        "{e:#}"
+    );
     let (points, _) = sweep::points(&file, &[]).unwrap();
     let p3 = &points[3];
     let dir3 = runs.join(&p3.id);
@@ -78,6 +88,24 @@ fn a_rerun_redoes_only_the_unfinished_points() {
         "{collected}"
     );
     assert_eq!(common::sweep_table(&out), first);
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+/// A sweep whose points fail exits 3 (it exited 0), after writing its table.
+#[test]
+fn a_sweep_with_failed_points_exits_3() {
+    let file = common::tests_dir().join("sweeps/small.toml");
+    let out = tmp("failing");
+    let e = sweep::run(&file, &out, 2, &["numerics.max_steps=3".into()]).unwrap_err();
+    let code = e
+        .downcast_ref::<proppant::Error>()
+        .map(proppant::Error::exit_code);
+    assert_eq!(code, Some(3), "{e:#}");
+    assert!(
+        format!("{e:#}").contains("0 of 4 point(s) completed"),
+        "{e:#}"
+    );
+    assert!(out.join("sweep.csv").is_file());
     let _ = std::fs::remove_dir_all(&out);
 }
 
