@@ -174,6 +174,19 @@ impl ErrorEstimate {
         }
     }
 
+    /// The companions' Delta p with `digits` decimals: "75 x 25: 124.12, 37 x 12: 97.35" and
+    /// the doubled step's.
+    pub fn companions_text(&self, digits: usize) -> (String, String) {
+        let [h, q] = &self.mesh.companions;
+        (
+            format!(
+                "{} x {}: {:.digits$}, {} x {}: {:.digits$}",
+                h.grid[0], h.grid[1], h.pressure_drop, q.grid[0], q.grid[1], q.pressure_drop
+            ),
+            format!("{:.digits$}", self.time.companion.pressure_drop),
+        )
+    }
+
     /// `dp +- error` with the error's two significant digits (and "n.c." when not converged).
     pub fn format(&self, dp: f64) -> String {
         let e = self.pressure_drop;

@@ -406,7 +406,7 @@ pub fn memory_estimate(scene: &Scene) -> u64 {
 /// memory estimate, the set-up (the scales it derives and their keys), and the work estimate.
 pub fn preflight(scene: &Scene, max_memory: Option<u64>) -> Result<()> {
     refuse_if_too_big(scene, max_memory)?;
-    Simulation::new(scene)?;
+    // Its set-up is the run's own.
     refuse_endless(scene)
 }
 

@@ -292,16 +292,7 @@ fn criteria_read_only_what_they_declare() {
         ),
     ];
     // Apertures 0.5-4.5 d, concentrations 0-0.6, speeds 1e-4-1 m/s, in all combinations.
-    let (mut w, mut c, mut v) = (Vec::new(), Vec::new(), Vec::new());
-    for i in 0..41 {
-        for k in 0..7 {
-            for l in 0..9 {
-                w.push((0.5 + 0.1 * i as f64) * D);
-                c.push(0.1 * k as f64);
-                v.push(10f64.powf(-4.0 + 0.5 * l as f64));
-            }
-        }
-    }
+    let (w, c, v) = face_grid(9, 0.5);
     let zeros = vec![0.0; w.len()];
     for (name, b, want) in criteria {
         assert_eq!(b.dependence(), Dependence::Flow(want), "{name}");
@@ -362,16 +353,7 @@ fn shields_pickup_by_hand() {
 #[test]
 fn switching_speed_is_the_criterion_threshold() {
     use proppant::registry::{self, Kind};
-    let (mut w, mut c, mut v) = (Vec::new(), Vec::new(), Vec::new());
-    for i in 0..41 {
-        for k in 0..7 {
-            for l in 0..25 {
-                w.push((0.5 + 0.1 * i as f64) * D);
-                c.push(0.1 * k as f64);
-                v.push(10f64.powf(-4.0 + 0.2 * l as f64));
-            }
-        }
-    }
+    let (w, c, v) = face_grid(25, 0.2);
     let mut with_one = Vec::new();
     for e in registry::of_kind(Kind::Bridging) {
         let mut b: Box<dyn BridgingCriterion> = (e.default)().try_into().unwrap();
@@ -400,4 +382,20 @@ fn switching_speed_is_the_criterion_threshold() {
         assert!(vc.iter().any(|x| !x.is_finite()), "{}", e.name);
     }
     assert!(with_one.contains(&"velocity_window"), "{with_one:?}");
+}
+
+/// Face states in all combinations: apertures 0.5-4.5 d by 0.1 d, concentrations 0-0.6 by 0.1,
+/// and `speeds` speeds from 1e-4 m/s by factors of 10^`step`.
+fn face_grid(speeds: usize, step: f64) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+    let (mut w, mut c, mut v) = (Vec::new(), Vec::new(), Vec::new());
+    for i in 0..41 {
+        for k in 0..7 {
+            for l in 0..speeds {
+                w.push((0.5 + 0.1 * i as f64) * D);
+                c.push(0.1 * k as f64);
+                v.push(10f64.powf(-4.0 + step * l as f64));
+            }
+        }
+    }
+    (w, c, v)
 }

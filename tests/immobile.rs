@@ -296,24 +296,7 @@ fn sharp_front(sc: &Scene, xb: f64, t: f64, i_total: f64) -> f64 {
         out[0]
     };
     // Simpson on each piece.
-    let piece = |a: f64, b: f64, c: f64| {
-        let n = 2000;
-        let h = (b - a) / n as f64;
-        (0..=n)
-            .map(|k| {
-                let wgt = if k == 0 || k == n {
-                    1.0
-                } else if k % 2 == 1 {
-                    4.0
-                } else {
-                    2.0
-                };
-                wgt / mob(a + k as f64 * h, c)
-            })
-            .sum::<f64>()
-            * h
-            / 3.0
-    };
+    let piece = |a: f64, b: f64, c: f64| common::simpson(|x| 1.0 / mob(x, c), a, b, 2000);
     piece(0.0, xt, 0.0) + piece(xt, xf, cin) + piece(xf, xb, cmax) + piece(xb, 1.0, 0.0)
 }
 

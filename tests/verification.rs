@@ -226,22 +226,7 @@ fn smooth_profile_converges_at_second_order() {
         let (xc, _) = sim.grid.cell_centres();
         // Cell averages of the bump (Simpson on 8 sub-intervals), so the initial error is O(h^4).
         let dx = sim.grid.dx;
-        let avg = |x: f64| {
-            let n = 8;
-            (0..=n)
-                .map(|i| {
-                    let w = if i == 0 || i == n {
-                        1.0
-                    } else if i % 2 == 1 {
-                        4.0
-                    } else {
-                        2.0
-                    };
-                    w * bump(x - 0.5 * dx + dx * i as f64 / n as f64)
-                })
-                .sum::<f64>()
-                / (3.0 * n as f64)
-        };
+        let avg = |x: f64| common::simpson(bump, x - 0.5 * dx, x + 0.5 * dx, 8) / dx;
         let c0: Vec<f64> = xc.iter().map(|&x| avg(x)).collect();
         sim.set_concentration(&c0).unwrap();
         sim.run(&mut Quiet).unwrap();

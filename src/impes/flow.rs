@@ -82,7 +82,11 @@ impl Simulation<'_> {
                 ),
             ));
         }
-        if self.state.immobile.is_some() {
+        // The packs' mobility depends on the aperture only: computed once, and again each
+        // assembly only where the walls move.
+        if self.state.immobile.is_some()
+            && (self.work.mob_pack.is_empty() || !self.channel.dwdt.is_empty())
+        {
             let packed = vec![sc.particles.max_concentration; self.state.c.len()];
             self.work.mob_pack.resize(packed.len(), 0.0);
             sc.packing.hydraulic_mobility(
@@ -132,14 +136,7 @@ impl Simulation<'_> {
             inlet: &self.channel.inlet,
             source: (!self.work.source.is_empty()).then_some(&self.work.source[..]),
             boundary: self.boundary.as_ref(),
-            immobile: self
-                .state
-                .immobile
-                .as_ref()
-                .map(|field| pressure::ImmobileInputs {
-                    field,
-                    mob_pack: &self.work.mob_pack,
-                }),
+            immobile: immobile_inputs(self.state.immobile.as_ref(), &self.work.mob_pack),
         };
         pressure::assemble(
             &inp,
@@ -216,14 +213,7 @@ impl Simulation<'_> {
             inlet: &self.channel.inlet,
             source: None,
             boundary: self.boundary.as_ref(),
-            immobile: self
-                .state
-                .immobile
-                .as_ref()
-                .map(|field| pressure::ImmobileInputs {
-                    field,
-                    mob_pack: &self.work.mob_pack,
-                }),
+            immobile: immobile_inputs(self.state.immobile.as_ref(), &self.work.mob_pack),
         };
         pressure::face_fluxes(
             &inp,
@@ -238,4 +228,12 @@ impl Simulation<'_> {
         self.stats.times.assembly += t1.elapsed().as_secs_f64();
         Ok(stats)
     }
+}
+
+/// The immobile field of an assembly and of its fluxes (None without one).
+fn immobile_inputs<'a>(
+    field: Option<&'a super::Immobile>,
+    mob_pack: &'a [f64],
+) -> Option<pressure::ImmobileInputs<'a>> {
+    field.map(|field| pressure::ImmobileInputs { field, mob_pack })
 }

@@ -59,18 +59,6 @@ impl Immobile {
         }
     }
 
-    /// Cell k's half-cell resistances for the mesh spacings `dx`, `dy`, from the mobilities of
-    /// its open part and of its pack.
-    pub fn half_resistances(
-        &self,
-        k: usize,
-        m_open: f64,
-        m_pack: f64,
-        (dx, dy): (f64, f64),
-    ) -> HalfResistances {
-        half_resistances(self.fraction[k], self.side[k], m_open, m_pack, (dx, dy))
-    }
-
     /// The particle volume the packs hold, C_max sum_k phi_k w_k A (nondimensional, with the
     /// cell apertures `w` and the cell area `area`).
     pub fn particle_volume(&self, w: &[f64], area: f64, cmax: f64) -> f64 {
@@ -78,7 +66,8 @@ impl Immobile {
     }
 }
 
-/// See [`Immobile::half_resistances`].
+/// The half-cell resistances of a cell whose pack fills `phi` of it against `side`, for the mesh
+/// spacings `dx`, `dy`, from the mobilities of its open part and of its pack.
 pub fn half_resistances(
     phi: f64,
     side: Side,

@@ -117,9 +117,15 @@ impl Transmissibility {
     fn compute_immobile(&mut self, g: &Grid, mob: &[f64], im: ImmobileInputs<'_>) {
         let (nx, ny) = (g.nx, g.ny);
         self.half.clear();
+        let f = im.field;
         self.half.extend((0..nx * ny).map(|k| {
-            im.field
-                .half_resistances(k, mob[k], im.mob_pack[k], (g.dx, g.dy))
+            super::immobile::half_resistances(
+                f.fraction[k],
+                f.side[k],
+                mob[k],
+                im.mob_pack[k],
+                (g.dx, g.dy),
+            )
         }));
         let h = &self.half;
         for j in 0..ny {

@@ -543,20 +543,14 @@ fn dispatch(cli: Cli) -> anyhow::Result<String> {
                 .map(|e| {
                     let [h, q] = &e.mesh.companions;
                     let t = &e.time.companion;
+                    let (meshes, doubled) = e.companions_text(4);
                     format!(
-                        "error bar of dp: {} ({:.2e} relative; {}): mesh {:.3e} ({} x {}: {:.4}, {} x {}: {:.4}), step {:.3e} (twice the step: {:.4}); companions {:.2} s\n",
+                        "error bar of dp: {} ({:.2e} relative; {}): mesh {:.3e} ({meshes}), step {:.3e} (twice the step: {doubled}); companions {:.2} s\n",
                         e.format(s.pressure_drop.dimensionless),
                         e.relative,
                         e.method,
                         e.mesh.error,
-                        h.grid[0],
-                        h.grid[1],
-                        h.pressure_drop,
-                        q.grid[0],
-                        q.grid[1],
-                        q.pressure_drop,
                         e.time.error,
-                        t.pressure_drop,
                         h.wall_time_s + q.wall_time_s + t.wall_time_s
                     )
                 })

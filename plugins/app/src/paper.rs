@@ -292,9 +292,9 @@ pub fn format_table(
             .filter_map(|r| {
                 let e = r.error_estimate.as_ref()?;
                 (!e.converged || e.relative > ERROR_TARGET).then(|| {
-                    let [h, q] = &e.mesh.companions;
+                    let (meshes, doubled) = e.companions_text(2);
                     format!(
-                        "- {} ({}, {}): {:.1}% (mesh {:.3}, step {:.3}; {}; {} x {}: {:.2}, {} x {}: {:.2}, twice the step: {:.2}): `proppant study examples/scenes/{}.toml --vary grid --levels 4{}` shows how it moves with the mesh",
+                        "- {} ({}, {}): {:.1}% (mesh {:.3}, step {:.3}; {}; {meshes}, twice the step: {doubled}): `proppant study examples/scenes/{}.toml --vary grid --levels 4{}` shows how it moves with the mesh",
                         r.run,
                         r.criterion,
                         r.bridging_evaluation,
@@ -302,13 +302,6 @@ pub fn format_table(
                         e.mesh.error,
                         e.time.error,
                         e.method,
-                        h.grid[0],
-                        h.grid[1],
-                        h.pressure_drop,
-                        q.grid[0],
-                        q.grid[1],
-                        q.pressure_drop,
-                        e.time.companion.pressure_drop,
                         base_scene(&r.run),
                         if r.run.ends_with("-mechanistic") {
                             " --set bridging.type=mechanistic"

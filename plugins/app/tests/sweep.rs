@@ -16,6 +16,12 @@ fn tmp(name: &str) -> PathBuf {
     d
 }
 
+/// The exit code `proppant` gives an error.
+fn exit_code(e: &anyhow::Error) -> Option<u8> {
+    e.downcast_ref::<proppant::Error>()
+        .map(proppant::Error::exit_code)
+}
+
 #[test]
 fn a_rerun_redoes_only_the_unfinished_points() {
     let file = common::tests_dir().join("sweeps/small.toml");
@@ -44,9 +50,7 @@ fn a_rerun_redoes_only_the_unfinished_points() {
     .unwrap();
     // With points missing or failed, --collect builds the table and exits 3 (it exited 0).
     let e = sweep::collect(&file, &out, &[]).unwrap_err();
-    let code = e
-        .downcast_ref::<proppant::Error>()
-        .map(proppant::Error::exit_code);
+    let code = exit_code(&e);
     assert_eq!(code, Some(3), "{e:#}");
     assert!(
         format!("{e:#}").contains("2 of 4 point(s) completed"),
@@ -97,9 +101,7 @@ fn a_sweep_with_failed_points_exits_3() {
     let file = common::tests_dir().join("sweeps/small.toml");
     let out = tmp("failing");
     let e = sweep::run(&file, &out, 2, &["numerics.max_steps=3".into()]).unwrap_err();
-    let code = e
-        .downcast_ref::<proppant::Error>()
-        .map(proppant::Error::exit_code);
+    let code = exit_code(&e);
     assert_eq!(code, Some(3), "{e:#}");
     assert!(
         format!("{e:#}").contains("0 of 4 point(s) completed"),
