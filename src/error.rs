@@ -90,7 +90,9 @@ pub enum Error {
     #[error("invalid scene: {0}")]
     Param(ParamError),
     /// The linear solver failed (did not converge, or the matrix is not SPD).
-    #[error("linear solver `{solver}` failed: {msg}")]
+    #[error(
+        "linear solver `{solver}` failed: {msg} (its settings: linear_solver.rtol, linear_solver.max_iterations, linear_solver.preconditioner)"
+    )]
     Solver {
         /// Solver name.
         solver: String,

@@ -428,6 +428,30 @@ impl<'s> Simulation<'s> {
         bound * self.scene.numerics.cfl
     }
 
+    /// The step bound of [`Simulation::stable_dt`] from the x-faces alone and from the y-faces
+    /// (settling included) alone: refined by fx in x and fy in y, the grid's bound is at most
+    /// 1 / max(fx / dt_x, fy / dt_y) (its rates scale with the refinement in each direction),
+    /// which is how the work estimate bounds a fine grid from a coarse probe.
+    pub(crate) fn directional_dt(&mut self, c_in: f64) -> (f64, f64) {
+        self.stable_dt(c_in);
+        let g = &self.grid;
+        let (bx, by) = self.state.face_b.split_at(g.xfaces());
+        let settle =
+            (!self.channel.settle_coef.is_empty()).then_some(&self.channel.settle_coef[..]);
+        let (zx, zy) = (
+            vec![0.0; self.state.qx.len()],
+            vec![0.0; self.state.qy.len()],
+        );
+        let lim = self.scene.numerics.limiter;
+        let sources = !self.work.source.is_empty();
+        let reach = &self.work.reach;
+        let cfl = self.scene.numerics.cfl;
+        let (w, qx, qy) = (&self.channel.w, &self.state.qx, &self.state.qy);
+        let x = transport::step_bound(g, qx, &zy, bx, by, None, w, reach, lim, sources);
+        let y = transport::step_bound(g, &zx, qy, bx, by, settle, w, reach, lim, sources);
+        (x * cfl, y * cfl)
+    }
+
     /// One IMPES step, at most `dt_max` long (docs/model.md "Time stepping"): move the aperture
     /// to the current time, take the face fluxes (a pressure solve, or the adaptive update's
     /// prediction), evaluate the bridging criterion where it reads the flow, choose the step

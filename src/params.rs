@@ -215,6 +215,18 @@ pub fn number(x: f64) -> String {
     }
 }
 
+/// A computed number in a message: four significant digits (`0.09`, `1.235e-7`), as
+/// [`number`] writes it where that is shorter.
+pub fn short(x: f64) -> String {
+    if !x.is_finite() {
+        return format!("{x}");
+    }
+    let plain = number(x);
+    let rounded: f64 = format!("{x:.3e}").parse().unwrap_or(x);
+    let r = number(rounded);
+    if plain.len() <= r.len() { plain } else { r }
+}
+
 impl ParamInfo {
     /// The allowed range, e.g. `> 0`, `[0, 1]`, `>= 2` (empty when unbounded).
     pub fn range(&self) -> String {

@@ -495,12 +495,46 @@ pub fn preflight(scene: &Scene, max_memory: Option<u64>) -> Result<()> {
     refuse_endless(scene)
 }
 
-/// Refuses a run that cannot finish within `numerics.max_steps`: the first step's bound (after
-/// the first pressure solve, on a set-up of its own so the run is unchanged) is at least every
-/// later one's wherever the particles spread into more cells, so the end time over it is a
-/// lower estimate of the steps.
+/// Cells above which the work estimate probes a coarsened copy of the grid: its set-up and
+/// first solve cost about one step of the run itself, which on a grid of tens of millions of
+/// cells is minutes.
+const PROBE_CELLS: usize = 200_000;
+
+/// Refuses a run that cannot finish within `numerics.max_steps`, or whose work (steps times
+/// cells) exceeds `numerics.max_cell_steps`: the first step's bound (after the first pressure
+/// solve, on a set-up of its own so the run is unchanged) is at least every later one's
+/// wherever the particles spread into more cells, so the end time over it is a lower estimate
+/// of the steps. On a grid of more than `PROBE_CELLS` cells the probe runs on a copy coarsened
+/// by factors (rx, ry), and the fine grid's bound is at most 1 / max(rx / dt_x, ry / dt_y) from
+/// the coarse one's x- and y-parts (a cell's rates scale with its size in each direction).
 fn refuse_endless(scene: &Scene) -> Result<()> {
-    let mut probe = Simulation::new(scene)?;
+    let (nx, ny) = (scene.grid.nx, scene.grid.ny);
+    let cells = (nx * ny) as f64;
+    let (mut fx, mut fy) = (1usize, 1usize);
+    while (nx / fx).max(1) * (ny / fy).max(1) > PROBE_CELLS {
+        // Coarsen the direction with the smaller cells (in the unit square's terms) first.
+        if nx / fx >= ny / fy { fx *= 2 } else { fy *= 2 }
+    }
+    let coarse;
+    let probe_scene = if fx * fy > 1 {
+        let sets = [
+            format!("grid.nx={}", (nx / fx).max(1)),
+            format!("grid.ny={}", (ny / fy).max(1)),
+        ];
+        coarse = Scene::from_str_with(&scene.resolved_toml()?, &sets, &scene.base_dir)?;
+        &coarse
+    } else {
+        scene
+    };
+    let Ok(mut probe) = Simulation::new(probe_scene) else {
+        // On the scene itself the run's own set-up reports the error; a coarse copy that does
+        // not set up (a segment narrower than its cells) gives no estimate.
+        return if fx * fy > 1 {
+            Ok(())
+        } else {
+            Simulation::new(scene).map(|_| ())
+        };
+    };
     if probe.solve_pressure().is_err() {
         // The run's own first solve fails the same way, and reports it with its outputs.
         return Ok(());
@@ -512,15 +546,33 @@ fn refuse_endless(scene: &Scene) -> Result<()> {
     };
     let stages = (scene.numerics.stages - 1) as f64;
     let t_end = probe.end_time();
-    let dt = (probe.stable_dt(c_in) * stages).min(t_end);
+    let dt = if fx * fy > 1 {
+        let (rx, ry) = (
+            nx as f64 / probe.grid.nx as f64,
+            ny as f64 / probe.grid.ny as f64,
+        );
+        let (dx, dy) = probe.directional_dt(c_in);
+        1.0 / (rx / dx).max(ry / dy)
+    } else {
+        probe.stable_dt(c_in)
+    };
+    let dt = (dt * stages).min(t_end);
     let steps = t_end / dt;
     let max = scene.numerics.max_steps as f64;
     if !(steps <= max) {
         return Err(Error::Scene(format!(
-            "numerics.max_steps: this run needs at least {steps:.2e} steps (the first step is at most {:.3e} s of the {:.3e} s to simulate, numerics.end_time or injection.duration), more than numerics.max_steps = {}; check numerics.end_time, injection.duration, numerics.cfl, the inlet rate and the particles' settling velocity",
-            dt * probe.scales.time,
-            scene.end_time(),
-            scene.numerics.max_steps
+            "numerics.max_steps: this run needs at least {steps:.2e} steps (the first step is at most {} s of the {} s to simulate, numerics.end_time or injection.duration), more than numerics.max_steps = {}; check numerics.end_time, injection.duration, numerics.cfl, the inlet rate ({}) and the particles' settling velocity (particles.diameter, particles.density, fluid.density, fluid.viscosity, settling)",
+            crate::params::short(dt * probe.scales.time),
+            crate::params::short(scene.end_time()),
+            scene.numerics.max_steps,
+            scene.rate_keys()
+        )));
+    }
+    let work = steps * cells;
+    if !(work <= scene.numerics.max_cell_steps) {
+        return Err(Error::Scene(format!(
+            "numerics.max_cell_steps: this run needs at least {steps:.2e} steps of {cells:.2e} cells ({work:.2e} cell-steps), more than numerics.max_cell_steps = {:.2e}; use a coarser grid (grid.nx, grid.ny) or a shorter numerics.end_time, or raise numerics.max_cell_steps",
+            scene.numerics.max_cell_steps
         )));
     }
     Ok(())
@@ -690,6 +742,8 @@ pub fn run_scene_from(scene: &Scene, opts: &RunOptions, resume: Option<Resume>) 
     if resume.is_none() {
         refuse_endless(scene)?;
     }
+    // From here a signal stops the run cleanly, with its outputs marked interrupted.
+    crate::interrupt::arm();
     let mut dir = match &opts.out {
         Some(d) => Some(RunDir::prepare(d)?),
         None => None,

@@ -15,6 +15,7 @@ use crate::closures::settling::{NoSettling, SettlingLaw};
 use crate::closures::width::WidthField;
 use crate::error::{Error, ParamError, Result};
 use crate::linsolve::{Cg, LinearSolverSpec};
+use crate::params::number;
 use crate::params::{self, Params};
 
 /// The channel (paper Section 3): L x H, aperture w0 w(x, y).
@@ -308,6 +309,11 @@ pub struct Numerics {
     /// Stop with an error (status `failed`) after this many steps.
     #[param(default = 10_000_000, unit = "steps", min = 1)]
     pub max_steps: usize,
+    /// Refuse, before it starts, a run whose estimated work (steps times cells, the steps from
+    /// the first step's bound) exceeds this: 1e12 is about 6 hours at the 5e7 cell-steps per
+    /// second of the linear sand scene on 2 cores (docs/performance.md "Whole runs").
+    #[param(default = 1e12, unit = "cell-steps", above = 0.0)]
+    pub max_cell_steps: f64,
     /// Adaptive pressure update (0 = solve every step): between solves transport uses the
     /// face fluxes extrapolated linearly in time from the last two solves; each solve measures
     /// the prediction's error e = max |q - q_predicted| / max |q|, and the next one comes after
@@ -509,8 +515,9 @@ impl Scene {
             return Err(ParamError::new(
                 "injection.concentration",
                 format!(
-                    "expected 0 <= C_in < C_max = {cmax}, got {}",
-                    inj.concentration
+                    "expected 0 <= C_in < C_max = {} (particles.max_concentration), got {}",
+                    number(cmax),
+                    number(inj.concentration)
                 ),
             )
             .into());
@@ -522,13 +529,17 @@ impl Scene {
         let (d, w0) = (self.particles.diameter, self.channel.width_scale);
         if d >= w0 {
             self.warnings.push(format!(
-                "particles.diameter = {d} m is not smaller than the aperture scale channel.width_scale = {w0} m: particles this size do not enter such a fracture (is the diameter in m?)"
+                "particles.diameter = {} m is not smaller than the aperture scale channel.width_scale = {} m: particles this size do not enter such a fracture (is the diameter in m?)",
+                number(d),
+                number(w0)
             ));
         }
         if w0 >= self.channel.height.min(self.channel.length) {
             self.warnings.push(format!(
-                "channel.width_scale = {w0} m is not smaller than the fracture's height ({} m) and length ({} m): the model is a narrow slot (is the aperture in m?)",
-                self.channel.height, self.channel.length
+                "channel.width_scale = {} m is not smaller than the fracture's height ({} m) and length ({} m): the model is a narrow slot (is the aperture in m?)",
+                number(w0),
+                number(self.channel.height),
+                number(self.channel.length)
             ));
         }
         // Pump stages the run never reaches: say so.
@@ -540,8 +551,9 @@ impl Scene {
                 .find(|r| r.first().is_some_and(|&t| t >= end))
             {
                 self.warnings.push(format!(
-                    "injection.inlets[{k}].schedule: the stage from t = {} s starts at or after the run's end, {end} s (numerics.end_time, by default injection.duration), and is never pumped; set injection.duration or numerics.end_time to the schedule's end",
-                    row[0]
+                    "injection.inlets[{k}].schedule: the stage from t = {} s starts at or after the run's end, {} s (numerics.end_time, by default injection.duration), and is never pumped; set injection.duration or numerics.end_time to the schedule's end",
+                    number(row[0]),
+                    number(end)
                 ));
             }
         }
@@ -659,9 +671,13 @@ impl Scene {
                 return Err(err(
                     format!("{key}.to"),
                     format!(
-                        "expected at most the {} edge's length {} m, got {}",
+                        "expected at most the {} edge's length {} m (channel.{}), got {}",
                         edge.name(),
                         crate::params::number(len),
+                        match edge {
+                            Edge::Left | Edge::Right => "height",
+                            Edge::Bottom | Edge::Top => "length",
+                        },
                         crate::params::number(to)
                     ),
                 ));
@@ -685,11 +701,15 @@ impl Scene {
                 return Err(err(
                     key.clone(),
                     format!(
-                        "[{}, {}] m covers no face centre of the {} edge at this mesh (faces {} m apart); widen it or refine the grid",
+                        "[{}, {}] m covers no face centre of the {} edge at this mesh (faces {} m apart: {}); widen it or refine the grid",
                         crate::params::number(from),
                         crate::params::number(to),
                         edge.name(),
-                        crate::params::number(len / n as f64)
+                        crate::params::short(len / n as f64),
+                        match edge {
+                            Edge::Left | Edge::Right => "channel.height / grid.ny",
+                            Edge::Bottom | Edge::Top => "channel.length / grid.nx",
+                        }
                     ),
                 ));
             }
@@ -829,6 +849,24 @@ impl Scene {
     /// The fully resolved scene (every default filled in) as TOML.
     pub fn resolved_toml(&self) -> Result<String> {
         toml::to_string(self).map_err(|e| scene_err(format!("cannot serialise the scene: {e}")))
+    }
+
+    /// The keys that set the inlet rate, for messages: `injection.velocity`,
+    /// `injection.flux` or each `injection.inlets[k]`.
+    pub fn rate_keys(&self) -> String {
+        let inj = &self.injection;
+        if inj.inlets.is_empty() {
+            return if inj.flux.is_some() {
+                "injection.flux"
+            } else {
+                "injection.velocity"
+            }
+            .into();
+        }
+        (0..inj.inlets.len())
+            .map(|k| format!("injection.inlets[{k}]"))
+            .collect::<Vec<_>>()
+            .join(", ")
     }
 
     /// End time of the run \[s\].

@@ -17,6 +17,13 @@ use crate::linsolve::{CsrMatrix, SystemMatrix};
 use crate::scene::Scene;
 
 /// The aperture at the cell, x-face and y-face centres (nondimensional), checked finite and > 0.
+/// The range of w / w0 a run accepts: its cube and ratios stay well inside f64.
+const APERTURE_WINDOW: (f64, f64) = (1e-30, 1e30);
+
+/// The range of the dimensionless groups and scale ratios a run accepts (0 is allowed where
+/// the physics is off): products of a few of them stay inside f64.
+const SCALE_WINDOW: (f64, f64) = (1e-60, 1e60);
+
 pub(super) fn apertures(
     sc: &Scene,
     grid: &Grid,
@@ -37,7 +44,23 @@ pub(super) fn apertures(
         .find(|v| !(v.is_finite() && **v > 0.0))
     {
         return Err(Error::Scene(format!(
-            "channel.width: the aperture must be finite and > 0 everywhere, got {bad}"
+            "channel.width: the aperture must be finite and > 0 everywhere, got {}",
+            crate::params::short(*bad)
+        )));
+    }
+    // The mobility goes as w^3 and the matrix as its ratios: a range the solver can represent.
+    let (lo, hi) = w
+        .iter()
+        .chain(&wx)
+        .chain(&wy)
+        .fold((f64::INFINITY, 0.0f64), |(l, h), &v| (l.min(v), h.max(v)));
+    if !(lo >= APERTURE_WINDOW.0 && hi <= APERTURE_WINDOW.1) {
+        return Err(Error::Scene(format!(
+            "channel.width: w / w0 ranges over [{}, {}], outside [{}, {}] (its cube, the mobility, would leave floating point's range): check the width field's parameters",
+            crate::params::short(lo),
+            crate::params::short(hi),
+            crate::params::number(APERTURE_WINDOW.0),
+            crate::params::number(APERTURE_WINDOW.1),
         )));
     }
     Ok((w, wx, wy))
@@ -127,21 +150,73 @@ impl Scales {
             inlet_velocity: u_in_si / u,
             inlet_velocity_si: u_in_si,
         };
+        let u_keys = format!(
+            "U (numerics.velocity_scale, or the inlet's rate: {})",
+            sc.rate_keys()
+        );
         let groups = [
-            ("the time scale L / U", scales.time),
-            ("the pressure scale mu U L / w0^2", scales.pressure),
+            (
+                "the time scale L / U",
+                scales.time,
+                format!("channel.length, {u_keys}"),
+            ),
+            (
+                "the pressure scale mu U L / w0^2",
+                scales.pressure,
+                format!("fluid.viscosity, {u_keys}, channel.length, channel.width_scale"),
+            ),
             (
                 "the buoyancy number rho g w0^2 / (mu U)",
                 scales.buoyancy_number,
+                format!(
+                    "fluid.density, numerics.gravity, channel.width_scale, fluid.viscosity, {u_keys}"
+                ),
             ),
-            ("the settling velocity over U", scales.settling_velocity),
+            (
+                "the settling velocity over U",
+                scales.settling_velocity,
+                format!(
+                    "settling, particles.diameter, particles.density, fluid.density, fluid.viscosity, {u_keys}"
+                ),
+            ),
+            (
+                "the density ratio rho_p / rho",
+                scales.density_ratio,
+                "particles.density, fluid.density".into(),
+            ),
+            (
+                "the aspect ratio H / L",
+                h_si / l,
+                "channel.height, channel.length".into(),
+            ),
+            (
+                "the aperture scale over the length w0 / L",
+                w0 / l,
+                "channel.width_scale, channel.length".into(),
+            ),
         ];
-        for (what, v) in groups {
-            if !v.is_finite() {
+        let (lo, hi) = SCALE_WINDOW;
+        for (what, v, keys) in groups {
+            let a = v.abs();
+            if !(v.is_finite() && (a == 0.0 || (lo..=hi).contains(&a))) {
                 return Err(Error::Scene(format!(
-                    "{what} is {v}: fluid.viscosity = {}, numerics.velocity_scale (U = {} m/s), channel.length and channel.width_scale give no finite scales",
-                    crate::params::number(mu),
-                    crate::params::number(u)
+                    "{what} is {}, outside [{}, {}]: {keys} give scales the run cannot represent (U = {} m/s)",
+                    crate::params::short(v),
+                    crate::params::number(lo),
+                    crate::params::number(hi),
+                    crate::params::short(u)
+                )));
+            }
+        }
+        for (k, o) in sc.outlets.iter().enumerate() {
+            let p = o.pressure / scales.pressure;
+            if !(p.is_finite() && p.abs() <= hi) {
+                return Err(Error::Scene(format!(
+                    "outlets[{k}].pressure: {} Pa is {} pressure scales (mu U L / w0^2 = {} Pa), more than {}",
+                    crate::params::short(o.pressure),
+                    crate::params::short(p),
+                    crate::params::short(scales.pressure),
+                    crate::params::number(hi)
                 )));
             }
         }

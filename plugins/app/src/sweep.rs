@@ -323,6 +323,7 @@ pub fn run(path: &Path, out: &Path, jobs: usize, sets: &[String]) -> anyhow::Res
         .filter(|p| !completed(&runs.join(&p.id), p))
         .collect();
     let kept = points.len() - todo.len();
+    proppant::interrupt::arm();
     let bar = indicatif::ProgressBar::new(todo.len() as u64);
     bar.set_style(
         indicatif::ProgressStyle::with_template(
@@ -625,7 +626,7 @@ pub fn submit(path: &Path, out: &Path, sets: &[String], slurm: &Slurm) -> anyhow
     }
     let id = String::from_utf8_lossy(&res.stdout).trim().to_string();
     Ok(format!(
-        "submitted job {id}: {} task(s) of {} point(s) ({}); `proppant sweep {} --collect --out {}` gathers them\n",
+        "submitted job {id}: {} task(s) of {} point(s) ({}); `proppant sweep {} --collect --out {}` gathers them (the points and their overrides are read from its manifest.json)\n",
         todo.len(),
         points.len(),
         sbatch.display(),

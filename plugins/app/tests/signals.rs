@@ -103,3 +103,38 @@ fn exit_codes_and_messages() {
     let help = bin().arg("--help").output().unwrap();
     assert!(String::from_utf8_lossy(&help.stdout).contains("130 interrupted"));
 }
+
+/// A signal during `check`'s work estimate (seconds on a grid of two million cells) ends the
+/// process at once with exit 130: before a run's time loop there is nothing to save, and the
+/// first signal is not merely noted (a `timeout` that sends one SIGTERM used to wait for the
+/// estimate to finish).
+#[test]
+fn a_signal_before_the_time_loop_ends_the_process() {
+    let scene = common::root().join("examples/scenes/linear-sand-standard.toml");
+    let t = std::time::Instant::now();
+    let mut child = bin()
+        .args(["check", scene.to_str().unwrap()])
+        .args(["--set", "grid.nx=1000000", "--set", "grid.ny=2"])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(700));
+    assert!(
+        child.try_wait().unwrap().is_none(),
+        "the estimate finished before the signal"
+    );
+    let killed = Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(killed.success());
+    let status = child.wait().unwrap();
+    assert_eq!(status.code(), Some(130));
+    // The estimate alone takes about 6 s on this grid.
+    assert!(
+        t.elapsed() < std::time::Duration::from_secs(4),
+        "{:?}",
+        t.elapsed()
+    );
+}

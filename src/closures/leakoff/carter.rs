@@ -6,8 +6,9 @@ use super::LeakOff;
 #[crate::params]
 #[derive(Debug, Clone)]
 pub struct Carter {
-    /// c_L: Carter leak-off coefficient.
-    #[param(default = 1e-5, unit = "m/s^0.5", min = 0.0)]
+    /// c_L: Carter leak-off coefficient; field values are 1e-6-1e-3, and at the upper bound 1
+    /// a 5 mm aperture leaks off in 6e-6 s.
+    #[param(default = 1e-5, unit = "m/s^0.5", min = 0.0, max = 1.0)]
     pub coefficient: f64,
 }
 

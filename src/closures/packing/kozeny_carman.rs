@@ -8,8 +8,9 @@ use crate::closures::rheology::Rheology;
 #[crate::params]
 #[derive(Debug, Clone)]
 pub struct KozenyCarman {
-    /// Kozeny constant: 180 for spheres (Carman).
-    #[param(default = 180.0, unit = "-", above = 0.0)]
+    /// Kozeny constant: 180 for spheres (Carman); measured packs give 150-200, so the range
+    /// [1, 1e4] spans every pack with room to spare.
+    #[param(default = 180.0, unit = "-", min = 1.0, max = 1e4)]
     pub kozeny_constant: f64,
 }
 

@@ -38,7 +38,7 @@ pub struct Multigrid {
     pub coarsest: usize,
     /// Gauss-Seidel sweeps before and after the coarse correction (docs/performance.md has
     /// the measurements behind the default).
-    #[param(default = 3, min = 1)]
+    #[param(default = 3, min = 1, max = 100)]
     pub sweeps: usize,
     /// Scaling of the coarse correction (docs/performance.md has the measurements behind the
     /// default).
