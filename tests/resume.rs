@@ -300,3 +300,63 @@ fn an_output_folder_has_one_writer() {
     assert!(left.is_empty(), "{left:?}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Every registered linear solver, each iterative one with every registered preconditioner:
+/// a run stopped at 40% of its time and resumed gives the Delta p, steps, iterations, time
+/// series and fields of the run done in one go, bit for bit.
+#[test]
+fn resume_is_bit_identical_for_every_solver_and_preconditioner() {
+    use proppant::registry::{Kind, of_kind};
+    let mut combos: Vec<Vec<String>> = Vec::new();
+    for s in of_kind(Kind::LinearSolver) {
+        let solver = format!("linear_solver.type=\"{}\"", s.name);
+        if (s.default)().contains_key("preconditioner") {
+            for p in of_kind(Kind::Preconditioner) {
+                combos.push(vec![
+                    solver.clone(),
+                    format!("linear_solver.preconditioner.type=\"{}\"", p.name),
+                ]);
+            }
+        } else {
+            combos.push(vec![solver]);
+        }
+    }
+    assert!(combos.len() >= 10, "{combos:?}");
+    for extra in combos {
+        let mut sets = vec!["grid.nx=30".to_string(), "grid.ny=10".to_string()];
+        sets.extend(extra.iter().cloned());
+        let sc = common::paper_scene_with("linear-sand-dynamic", &sets);
+        let label = extra.join(" ");
+        let whole = tmp("combo-whole");
+        let one = run_scene(&sc, &opts(&whole, None)).unwrap();
+        let dir = tmp("combo-cut");
+        let first = run_scene(&sc, &opts(&dir, Some(0.4 * sc.end_time())));
+        assert!(
+            matches!(first, Err(Error::Interrupted(_))),
+            "{label}: {first:?}"
+        );
+        let (scene, resume) = load_resume(&dir).unwrap();
+        let s = run_scene_from(&scene, &opts(&dir, None), Some(resume)).unwrap();
+        assert_eq!(
+            (
+                s.pressure_drop.dimensionless.to_bits(),
+                s.steps,
+                s.linear_solver.total_iterations
+            ),
+            (
+                one.pressure_drop.dimensionless.to_bits(),
+                one.steps,
+                one.linear_solver.total_iterations
+            ),
+            "{label}"
+        );
+        assert_eq!(series(&dir), series(&whole), "{label}: series");
+        assert_eq!(
+            std::fs::read(dir.join("fields.vti")).unwrap(),
+            std::fs::read(whole.join("fields.vti")).unwrap(),
+            "{label}: fields"
+        );
+        let _ = std::fs::remove_dir_all(&dir);
+        let _ = std::fs::remove_dir_all(&whole);
+    }
+}
