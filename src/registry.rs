@@ -226,8 +226,16 @@ pub fn unknown_name_message(path: &str, kind: Kind, name: &str) -> String {
         .map(|s| format!(" did you mean `{s}`?"))
         .unwrap_or_default();
     format!(
-        "{path}.type: unknown {} `{name}`;{hint} valid names: {}",
+        "{path}.type: unknown {} `{name}`;{hint} valid names: {}{}",
         kind.name(),
-        names.join(", ")
+        names.join(", "),
+        if hint.is_empty() {
+            " (a closure of a plugin crate is known once the crate is linked: a crate under \
+             plugins/ that depends on proppant, built with the `proppant` binary of plugins/app; \
+             a program of your own names it with `use my_crate as _;`, docs/extending.md \
+             \"Walkthrough: a rheology in a new crate\")"
+        } else {
+            ""
+        }
     )
 }

@@ -2,7 +2,9 @@
 //! this one), fails the build when one of them is not a dependency in this crate's Cargo.toml,
 //! and writes `$OUT_DIR/plugins.rs` with one `use crate_name as _;` per plugin, which
 //! `src/lib.rs` includes. Naming a crate is what links its closure registrations (a crate that
-//! nothing names is left out of the binary, and its closures would silently vanish).
+//! nothing names is left out of the binary, and its closures would silently vanish). The
+//! rerun-if-changed paths are relative to this crate, so the check reruns in a copied or moved
+//! checkout too; a missing link is a `cargo::error`, which stops the build.
 
 use std::path::{Path, PathBuf};
 
@@ -50,7 +52,8 @@ fn main() {
     let plugins = here.parent().expect("plugins/app lives in plugins/");
     let own = std::fs::read_to_string(here.join("Cargo.toml")).expect("plugins/app/Cargo.toml");
     println!("cargo::rerun-if-changed=Cargo.toml");
-    println!("cargo::rerun-if-changed={}", plugins.display());
+    // The folder itself: a new plugin crate added under it reruns the check.
+    println!("cargo::rerun-if-changed=..");
     let mut dirs: Vec<PathBuf> = std::fs::read_dir(plugins)
         .expect("plugins/ is readable")
         .filter_map(|e| e.ok().map(|e| e.path()))
@@ -61,28 +64,31 @@ fn main() {
     let mut missing = Vec::new();
     for dir in &dirs {
         let manifest_path = dir.join("Cargo.toml");
-        println!("cargo::rerun-if-changed={}", manifest_path.display());
+        let folder = dir.file_name().map(Path::new).unwrap_or(dir);
+        println!("cargo::rerun-if-changed=../{}/Cargo.toml", folder.display());
         let manifest = std::fs::read_to_string(&manifest_path).unwrap_or_default();
         if !depends_on(&manifest, "proppant") {
             continue; // not a plugin (the declaration macros)
         }
         let Some(name) = package_field(&manifest, "name") else {
-            panic!("{}: no [package] name", manifest_path.display());
+            println!(
+                "cargo::error={}: no [package] name",
+                manifest_path.display()
+            );
+            return;
         };
         if !depends_on(&own, &name) {
-            missing.push(format!(
-                "{name} = {{ path = \"../{}\" }}",
-                dir.file_name().map(Path::new).unwrap_or(dir).display()
-            ));
+            missing.push(format!("{name} = {{ path = \"../{}\" }}", folder.display()));
         }
         uses.push_str(&format!("use {} as _;\n", name.replace('-', "_")));
     }
     if !missing.is_empty() {
-        panic!(
-            "plugin crates under plugins/ are not linked into the application; add to the \
-             [dependencies] of plugins/app/Cargo.toml:\n{}",
-            missing.join("\n")
+        println!(
+            "cargo::error=plugin crates under plugins/ are not linked into the application; add to \
+             the [dependencies] of plugins/app/Cargo.toml: {}",
+            missing.join(", ")
         );
+        return;
     }
     let out = PathBuf::from(std::env::var("OUT_DIR").expect("cargo sets it")).join("plugins.rs");
     std::fs::write(&out, uses).expect("OUT_DIR is writable");

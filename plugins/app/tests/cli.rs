@@ -833,3 +833,37 @@ fn out_of_range_options_are_refused() {
         assert!(format!("{e:#}").contains(want), "{args:?}: {e:#}");
     }
 }
+
+/// An unknown closure name that is no typo of a known one says how a plugin crate's closures
+/// become known (a crate missing from plugins/app's dependencies gave only "unknown bridging").
+#[test]
+fn an_unknown_closure_says_how_plugins_are_linked() {
+    let scene = common::root().join("examples/scenes/linear-sand-standard.toml");
+    let err = cli(&[
+        "check",
+        scene.to_str().unwrap(),
+        "--set",
+        "bridging.type=\"affine_plugin\"",
+    ])
+    .unwrap_err()
+    .to_string();
+    assert!(
+        err.contains("bridging.type: unknown bridging `affine_plugin`")
+            && err.contains("plugins/app")
+            && err.contains("use my_crate as _;"),
+        "{err}"
+    );
+    // A typo gets the suggestion, not the linking note.
+    let err = cli(&[
+        "check",
+        scene.to_str().unwrap(),
+        "--set",
+        "bridging.type=\"kinematik\"",
+    ])
+    .unwrap_err()
+    .to_string();
+    assert!(
+        err.contains("did you mean `kinematic`?") && !err.contains("plugins/app"),
+        "{err}"
+    );
+}

@@ -25,8 +25,14 @@ pub struct Mechanistic {
     /// sigma_fr: crushing stress of the particles.
     #[param(default = 5e7, unit = "Pa", above = 0.0)]
     pub crushing_stress: f64,
-    /// mu of the Stokes drag on the bridge: a parameter of the criterion, not necessarily the
-    /// carrier fluid's viscosity.
+    /// mu_d of the Stokes drag P = 6 pi mu_d R v that the flow puts on the bridge (docs/model.md
+    /// "Bridging criteria"): a parameter of the criterion, not necessarily the carrier fluid's
+    /// viscosity. The mechanics see only the drag, so b_fl depends on mu_d v alone: multiplying
+    /// mu_d by k divides every speed of the bridging window by k. For a Newtonian fluid take
+    /// its viscosity (water 1e-3, linear gels 1e-2-1e-1, crosslinked gels 0.1-1 Pa s); for a
+    /// shear-thinning one its apparent viscosity at the shear rate v / d of the gap. The paper's
+    /// 2.2e3 Pa s places its windows at speeds of about 1e-2 m/s; with water's 1e-3 Pa s the
+    /// same bridges break only at 2.2e6 times those speeds, so drag never breaks them.
     #[param(default = 2.2e3, unit = "Pa s", above = 0.0)]
     pub drag_viscosity: f64,
     /// Arrangement of the bridge: `loose` (three spheres) or `close` (four contacts).
