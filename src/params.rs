@@ -205,6 +205,52 @@ pub fn to_value<T: Serialize + ?Sized>(v: &T) -> Option<toml::Value> {
     toml::Value::try_from(v).ok()
 }
 
+/// The declared parameter at a dotted path (`linear_solver.preconditioner.lag`,
+/// `injection.inlets[0].rate`) of a resolved scene table, closures through their `type`.
+/// ```
+/// use proppant::params::{Params, info_at};
+/// use proppant::scene::Scene;
+///
+/// let t: toml::Table = "[bridging]\ntype = \"kinematic\"\nfactor = 3.0".parse().unwrap();
+/// let p = info_at("bridging.factor", Scene::PARAMS, &t).unwrap();
+/// assert_eq!((p.name, p.unit), ("factor", "-"));
+/// assert_eq!(info_at("fluid.viscosity", Scene::PARAMS, &t).unwrap().unit, "Pa s");
+/// ```
+pub fn info_at(path: &str, params: &[ParamInfo], table: &toml::Table) -> Option<ParamInfo> {
+    let segs: Vec<&str> = path.split('.').collect();
+    info_at_segments(&segs, params, Some(table))
+}
+
+fn info_at_segments(
+    path: &[&str],
+    params: &[ParamInfo],
+    table: Option<&toml::Table>,
+) -> Option<ParamInfo> {
+    let (head, rest) = path.split_first()?;
+    let name = head.split('[').next()?;
+    let p = params.iter().find(|p| p.name == name)?;
+    if rest.is_empty() {
+        return Some(*p);
+    }
+    let sub = table.and_then(|t| t.get(name)).and_then(|v| match v {
+        toml::Value::Array(a) => a.first().and_then(|x| x.as_table()),
+        v => v.as_table(),
+    });
+    match (p.ty)() {
+        ParamType::Table(fields) => info_at_segments(rest, fields, sub),
+        ParamType::Array(inner) => match inner() {
+            ParamType::Table(fields) => info_at_segments(rest, fields, sub),
+            _ => None,
+        },
+        ParamType::Closure(kind) => {
+            let tag = sub?.get("type")?.as_str()?;
+            let entry = registry::resolve(kind, tag)?;
+            info_at_segments(rest, entry.params, sub)
+        }
+        _ => None,
+    }
+}
+
 /// A number as people write it: plain where that is short, else with an exponent.
 pub fn number(x: f64) -> String {
     let a = x.abs();

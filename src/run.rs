@@ -57,6 +57,9 @@ pub struct RunOptions {
     /// Refuse to start when the estimated memory exceeds this many bytes (default: the
     /// machine's available memory).
     pub max_memory: Option<u64>,
+    /// How an interrupted run is continued, for its message (default: `proppant resume DIR`
+    /// continues it; a sweep's points continue when the sweep is rerun).
+    pub continue_hint: Option<String>,
 }
 
 /// How many bed profiles bed.png shows.
@@ -866,9 +869,12 @@ pub fn run_scene_from(scene: &Scene, opts: &RunOptions, resume: Option<Resume>) 
                 format!("stopped at --until {} s", opts.until.unwrap_or(0.0))
             };
             let e = Error::Interrupted(format!(
-                "{why} at t = {:.6e} s (step {}); `proppant resume DIR` continues it",
-                sim.state.time * sim.scales.time,
-                sim.state.step
+                "{why} at t = {} s (step {}); {}",
+                crate::params::short(sim.state.time * sim.scales.time),
+                sim.state.step,
+                opts.continue_hint
+                    .as_deref()
+                    .unwrap_or("`proppant resume DIR` continues it")
             ));
             (Status::Interrupted, Some(e))
         }

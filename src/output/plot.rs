@@ -230,6 +230,14 @@ pub fn write_line_plot(
     };
     let (x0, x1) = pad(x0, x1, log.0);
     let (y0, y1) = pad(y0, y1, log.1);
+    // Headroom above the data for the legend (about 20 px a row of the 540 px plot area), so
+    // that it never covers a point.
+    let room = (0.04 * series.len() as f64 + 0.03).min(0.6);
+    let y1 = if log.1 {
+        y0 * (y1 / y0).powf(1.0 / (1.0 - room))
+    } else {
+        y0 + (y1 - y0) / (1.0 - room)
+    };
     {
         let root = BitMapBackend::new(&tmp, (900, 600)).into_drawing_area();
         root.fill(&WHITE).map_err(|e| plot_err(path, e))?;
@@ -282,6 +290,7 @@ pub fn write_line_plot(
                 }
                 chart
                     .configure_series_labels()
+                    .position(SeriesLabelPosition::UpperRight)
                     .background_style(WHITE.mix(0.8))
                     .border_style(BLACK)
                     .label_font(("sans-serif", 14))
@@ -398,6 +407,7 @@ pub fn write_domain_plot(
                 }
                 chart
                     .configure_series_labels()
+                    .position(SeriesLabelPosition::UpperRight)
                     .background_style(WHITE.mix(0.8))
                     .border_style(BLACK)
                     .label_font(("sans-serif", 14))

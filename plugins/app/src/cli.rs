@@ -548,6 +548,7 @@ fn dispatch(cli: Cli) -> anyhow::Result<String> {
                     checkpoint_every: stops.checkpoint_every,
                     until: stops.until,
                     max_memory: stops.max_memory,
+                    continue_hint: None,
                 },
             )?;
             let est = s

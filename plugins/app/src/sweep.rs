@@ -52,6 +52,10 @@ pub struct Point {
     pub id: String,
     /// The base scene (absolute).
     pub scene: PathBuf,
+    /// The scene's `name` (its file stem where it has none): the start of the id, the `scene`
+    /// column of sweep.csv and the curves' labels.
+    #[serde(default)]
+    pub name: String,
     /// (axis, value as TOML text) in the sweep's axis order.
     pub values: Vec<(String, String)>,
     /// Every override of the point (the sweep's `[set]`, the command line's, the values').
@@ -227,8 +231,10 @@ pub fn points(path: &Path, extra: &[String]) -> anyhow::Result<(Vec<Point>, Opti
                 .collect();
             let mut sets = fixed.clone();
             sets.extend(values.iter().map(|(k, v)| format!("{k}={v}")));
-            let resolved = match Scene::load(&scene, &sets).and_then(|s| s.resolved_toml()) {
-                Ok(r) => r,
+            let loaded = Scene::load(&scene, &sets)
+                .and_then(|s| s.resolved_toml().map(|r| (r, s.name.clone())));
+            let (resolved, name) = match loaded {
+                Ok((r, n)) => (r, if n.is_empty() { stem.clone() } else { n }),
                 Err(e) => {
                     let at = values
                         .iter()
@@ -245,11 +251,12 @@ pub fn points(path: &Path, extra: &[String]) -> anyhow::Result<(Vec<Point>, Opti
                 .map(|(k, v)| format!("{}={}", k.rsplit('.').next().unwrap_or(k), v))
                 .collect::<Vec<_>>()
                 .join("_");
-            let mut id = file_name_part(&format!("{stem}_{readable}"));
+            let mut id = file_name_part(&format!("{name}_{readable}"));
             id.truncate(80);
             out.push(Point {
                 id: format!("{id}_{digest}"),
                 scene: scene.canonicalize().unwrap_or(scene.clone()),
+                name,
                 values,
                 sets,
                 estimate_error: file.estimate_error,
@@ -294,6 +301,7 @@ pub fn run_point(p: &Point, dir: &Path) -> anyhow::Result<()> {
         out: Some(dir.to_path_buf()),
         label: p.id.clone(),
         estimate_error: p.estimate_error,
+        continue_hint: Some("rerunning the sweep continues it".into()),
         ..RunOptions::default()
     };
     if dir.join(proppant::checkpoint::FILE).is_file()
@@ -417,7 +425,11 @@ pub fn collect_points(points: &[Point], out: &Path, x: Option<&str>) -> anyhow::
     let mut pts: Vec<(String, f64, f64)> = Vec::new();
     for p in points {
         let dir = out.join("runs").join(&p.id);
-        let stem = p.scene.file_stem().and_then(|s| s.to_str()).unwrap_or("");
+        let stem = if p.name.is_empty() {
+            p.scene.file_stem().and_then(|s| s.to_str()).unwrap_or("")
+        } else {
+            p.name.as_str()
+        };
         let _ = write!(csv, "{},{}", p.id, stem);
         for (_, v) in &p.values {
             let _ = write!(csv, ",{}", quote(v));
@@ -494,13 +506,33 @@ pub fn collect_points(points: &[Point], out: &Path, x: Option<&str>) -> anyhow::
     if let Some(x) = x
         && !curves.is_empty()
     {
-        let positive = curves.iter().flat_map(|c| &c.points).all(|p| p.1 > 0.0);
+        // A log axis only where Delta p spans more than a decade (a narrower one gets too few
+        // labelled ticks to read).
+        let dps = curves.iter().flat_map(|c| &c.points).map(|p| p.1);
+        let (lo, hi) = dps.fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| {
+            (l.min(v), h.max(v))
+        });
+        let log_y = lo > 0.0 && hi / lo > 10.0;
+        let unit = points
+            .first()
+            .and_then(|p| Scene::load(&p.scene, &p.sets).ok())
+            .and_then(|s| s.resolved_toml().ok())
+            .and_then(|t| t.parse::<toml::Table>().ok())
+            .and_then(|t| {
+                proppant::params::info_at(x, <Scene as proppant::params::Params>::PARAMS, &t)
+            })
+            .map(|i| i.unit)
+            .filter(|u| !u.is_empty());
+        let xlabel = match unit {
+            Some(u) => format!("{x} [{u}]"),
+            None => x.to_string(),
+        };
         plot::write_line_plot(
             &format!("Δp at the end against {x}"),
-            x,
-            "Δp (dimensionless)",
+            &xlabel,
+            "Δp, dimensionless (Δp / (μ U L / w0²))",
             &curves,
-            (false, positive),
+            (false, log_y),
             &out.join("sweep.png"),
         )?;
         s.push_str(" and sweep.png");

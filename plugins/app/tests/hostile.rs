@@ -108,35 +108,6 @@ fn bases() -> Vec<Base> {
     v
 }
 
-/// The declared parameter at a dotted path of a resolved scene (closures through their `type`).
-fn info_at(path: &[&str], params: &[ParamInfo], table: &toml::Table) -> Option<ParamInfo> {
-    let (head, rest) = path.split_first()?;
-    let name = head.split('[').next()?;
-    let p = params.iter().find(|p| p.name == name)?;
-    if rest.is_empty() {
-        return Some(*p);
-    }
-    let sub = table.get(name)?;
-    let sub = match sub {
-        toml::Value::Array(a) => a.first()?,
-        v => v,
-    };
-    let sub = sub.as_table()?;
-    match (p.ty)() {
-        ParamType::Table(fields) => info_at(rest, fields, sub),
-        ParamType::Array(inner) => match inner() {
-            ParamType::Table(fields) => info_at(rest, fields, sub),
-            _ => None,
-        },
-        ParamType::Closure(kind) => {
-            let tag = sub.get("type")?.as_str()?;
-            let entry = proppant::registry::resolve(kind, tag)?;
-            info_at(rest, entry.params, sub)
-        }
-        _ => None,
-    }
-}
-
 /// Every leaf of a table as (dotted path, value); arrays of tables by index.
 fn leaves(prefix: &str, t: &toml::Table, out: &mut Vec<(String, toml::Value)>) {
     for (k, v) in t {
@@ -247,8 +218,7 @@ fn corpus(dir: &Path) -> Vec<Case> {
                 .is_none_or(|o| p.starts_with(&format!("{o}.")))
         });
         for (path, value) in &all {
-            let segs: Vec<&str> = path.split('.').collect();
-            let info = info_at(&segs, Scene::PARAMS, &table);
+            let info = proppant::params::info_at(path, Scene::PARAMS, &table);
             let names = vec![path.clone(), parent(path)];
             let mut add = |v: String| {
                 cases.push(set_case(

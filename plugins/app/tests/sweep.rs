@@ -197,3 +197,16 @@ fn points_are_kept_only_with_an_intact_summary() {
     sweep::collect(&file, &out, &[]).unwrap();
     let _ = std::fs::remove_dir_all(&out);
 }
+
+/// A point's id and the `scene` column start with the scene's `name` (they used the file
+/// stem, which a user's scene files seldom share with the names their runs carry).
+#[test]
+fn point_ids_start_with_the_scenes_name() {
+    let file = common::tests_dir().join("sweeps/small.toml");
+    let (named, _) = sweep::points(&file, &["name=\"channel-a\"".to_string()]).unwrap();
+    assert_eq!(named.len(), 4);
+    for n in &named {
+        assert!(n.id.starts_with("channel-a_factor_"), "{}", n.id);
+        assert_eq!(n.name, "channel-a");
+    }
+}
