@@ -691,6 +691,12 @@ impl<'s> Simulation<'s> {
     pub fn run(&mut self, obs: &mut dyn Observer) -> Result<RunEnd> {
         let t_end = self.end_time();
         let t_inj = self.scene.injection.duration / self.scales.time;
+        // Each step makes a row of the time series: at most output.timeseries_every long.
+        let row_every = self
+            .scene
+            .output
+            .timeseries_every
+            .map_or(t_end / 20.0, |s| s / self.scales.time);
         while self.state.time < t_end * (1.0 - 1e-12) {
             if self.state.step >= self.scene.numerics.max_steps {
                 return Err(run_err(
@@ -719,7 +725,7 @@ impl<'s> Simulation<'s> {
                     target = target.min(t);
                 }
             }
-            let info = self.step(target - self.state.time)?;
+            let info = self.step((target - self.state.time).min(row_every))?;
             obs.on_step(self, &info)?;
             if obs.stop(self) {
                 return Ok(RunEnd::Stopped);

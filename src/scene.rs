@@ -353,6 +353,11 @@ pub struct OutputSpec {
     /// Write ParaView fields every this many steps (0: only at the end).
     #[param(default = 0, unit = "steps")]
     pub vtk_every: usize,
+    /// The longest step, so that timeseries.csv (one row per step) and bank.png have a row at
+    /// least this often; it binds only where the transport's bound allows longer steps (clear
+    /// fluid, a pad). Default: a twentieth of the run's end time.
+    #[param(unit = "s", above = 0.0)]
+    pub timeseries_every: Option<f64>,
     /// Write the PNG concentration map (and bank.png, the bank metrics against time).
     #[param(default = true)]
     pub png: bool,

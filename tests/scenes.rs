@@ -373,3 +373,46 @@ fn what_a_new_user_met_is_refused_or_fixed() {
         .to_string();
     assert!(e.contains("fluid.viscosity"), "{e}");
 }
+
+/// The time series has a row at least every `output.timeseries_every` seconds (default: a
+/// twentieth of the run) whatever the step: a 600 s pad of clear fluid, which the transport's
+/// bound does not limit, was one 600 s step, so timeseries.csv and bank.png started at 600 s.
+#[test]
+fn rows_come_at_least_every_timeseries_every_seconds() {
+    let text = "[channel]\nlength = 60.0\nheight = 15.0\nwidth_scale = 5e-3\n\
+                [channel.width]\ntype = \"elliptic\"\n[particles]\ndensity = 2600.0\n\
+                [injection]\nduration = 1800.0\n\
+                [[injection.inlets]]\nedge = \"left\"\nfrom = 5.0\nto = 10.0\n\
+                schedule = [[0.0, 2e-3, 0.0], [600.0, 2e-3, 0.05]]\n\
+                [[outlets]]\nedge = \"right\"\nfrom = 0.0\nto = 15.0\n\
+                [grid]\nnx = 30\nny = 10\n[output]\npng = false\n";
+    for (sets, every) in [(&[][..], 90.0), (&["output.timeseries_every=40"][..], 40.0)] {
+        let sc = common::scene(text, sets);
+        let out =
+            std::env::temp_dir().join(format!("proppant-rows-{}-{}", std::process::id(), every));
+        let _ = std::fs::remove_dir_all(&out);
+        let opts = proppant::run::RunOptions {
+            out: Some(out.clone()),
+            ..Default::default()
+        };
+        proppant::run::run_scene(&sc, &opts).unwrap();
+        let csv = std::fs::read_to_string(out.join("timeseries.csv")).unwrap();
+        let t: Vec<f64> = csv
+            .lines()
+            .skip(1)
+            .map(|l| l.split(',').next().unwrap().parse().unwrap())
+            .collect();
+        let longest = t.windows(2).map(|w| w[1] - w[0]).fold(0.0, f64::max);
+        assert!(
+            longest <= every * (1.0 + 1e-9),
+            "{every}: a row gap of {longest} s"
+        );
+        // The pad itself has rows (every `every` seconds from 0 to 600 s).
+        let in_pad = t.iter().filter(|&&x| x > 0.0 && x <= 600.0 + 1e-9).count();
+        assert!(
+            in_pad as f64 >= (600.0 / every).floor(),
+            "{every}: {in_pad} rows in the pad"
+        );
+        let _ = std::fs::remove_dir_all(&out);
+    }
+}
