@@ -223,6 +223,11 @@ pub trait LinearSolverSpec: Send + Sync + std::fmt::Debug {
     fn is_iterative(&self) -> bool {
         false
     }
+    /// The relative residual tolerance of an iterative solver (`linear_solver.rtol`; None: a
+    /// direct solver), which `--estimate-solver-error` tightens.
+    fn rtol(&self) -> Option<f64> {
+        None
+    }
     /// Work vectors of the unknowns' length a Krylov method keeps, for the memory estimate
     /// (`run::memory_estimate`; None: not a Krylov method).
     fn work_vectors(&self) -> Option<usize> {

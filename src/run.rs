@@ -959,17 +959,16 @@ fn plausible(sim: &Simulation<'_>) -> Result<()> {
 
 /// The scene's Krylov tolerance `linear_solver.rtol` (an error for a direct solver).
 fn solver_rtol(scene: &Scene) -> Result<f64> {
-    let v: toml::Value = toml::from_str(&scene.resolved_toml()?)
-        .map_err(|e| Error::Scene(format!("cannot read the resolved scene: {e}")))?;
-    let ls = v.get("linear_solver");
-    let rtol = ls.and_then(|l| l.get("rtol")).and_then(|r| r.as_float());
-    rtol.ok_or_else(|| {
-        let ty = ls
-            .and_then(|l| l.get("type"))
-            .and_then(|t| t.as_str())
-            .unwrap_or("?");
+    scene.linear_solver.rtol().ok_or_else(|| {
+        let iterative: Vec<String> = crate::registry::of_kind(crate::registry::Kind::LinearSolver)
+            .iter()
+            .filter(|e| (e.default)().contains_key("rtol"))
+            .map(|e| e.name.to_string())
+            .collect();
         Error::Scene(format!(
-            "--estimate-solver-error: linear_solver.type = \"{ty}\" has no linear_solver.rtol; expected an iterative solver (cg, bicgstab, gmres) whose tolerance the companion tightens"
+            "--estimate-solver-error: linear_solver.type = \"{}\" has no linear_solver.rtol; expected an iterative solver ({}) whose tolerance the companion tightens",
+            scene.linear_solver.typetag_name(),
+            iterative.join(", ")
         ))
     })
 }

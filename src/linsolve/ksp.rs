@@ -7,6 +7,36 @@
 //! holds one ([`Preconditioner::operator`]: multigrid's finest level), else by the compressed
 //! rows.
 
+/// Declares a Krylov spec with the settings every Krylov method has, written once here: `rtol`,
+/// `max_iterations`, the method's own `$extra` fields, and `preconditioner` (default `$pc`,
+/// documented by `$pc_doc`), in that order (the resolved scene's key order).
+macro_rules! krylov_solver {
+    (
+        $(#[$meta:meta])*
+        pub struct $ty:ident {
+            $($extra:tt)*
+        }
+        preconditioner = $pc:expr, $pc_doc:tt
+    ) => {
+        $(#[$meta])*
+        #[crate::params]
+        #[derive(Debug)]
+        pub struct $ty {
+            /// Relative residual tolerance ||b - A x|| / ||b|| (or the round-off floor,
+            /// whichever is larger).
+            #[param(default = 1e-6, unit = "-", above = 0.0, below = 1.0)]
+            pub rtol: f64,
+            /// Iteration limit (GMRES: total inner iterations); not converging is an error.
+            #[param(default = 5000, min = 1)]
+            pub max_iterations: usize,
+            $($extra)*
+            #[doc = $pc_doc]
+            #[param(default = $pc)]
+            pub preconditioner: Box<dyn $crate::linsolve::PreconditionerSpec>,
+        }
+    };
+}
+
 /// The `LinearSolverSpec` impl shared by the Krylov specs: `$label`, `$method` and `$vectors`
 /// (the work vectors, for the memory estimate) read the spec through `$s`.
 macro_rules! krylov_spec {
@@ -33,6 +63,9 @@ macro_rules! krylov_spec {
             }
             fn is_iterative(&self) -> bool {
                 true
+            }
+            fn rtol(&self) -> Option<f64> {
+                Some(self.rtol)
             }
             fn work_vectors(&self) -> Option<usize> {
                 let $s = self;

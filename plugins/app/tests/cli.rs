@@ -408,6 +408,18 @@ fn run_estimates_the_linear_solver_error_with_a_tighter_tolerance() {
         e.contains("--estimate-solver-error") && e.contains("linear_solver.rtol"),
         "{e}"
     );
+    // The iterative solvers it names are the registry's, each of which has the tolerance.
+    assert!(e.contains("(bicgstab, cg, gmres)"), "{e}");
+    for name in ["bicgstab", "cg", "gmres"] {
+        let sc = common::paper_scene_with(
+            "linear-sand-standard",
+            &[
+                format!("linear_solver.type=\"{name}\""),
+                "linear_solver.rtol=3e-7".into(),
+            ],
+        );
+        assert_eq!(sc.linear_solver.rtol(), Some(3e-7), "{name}");
+    }
     let _ = std::fs::remove_dir_all(&out);
 }
 

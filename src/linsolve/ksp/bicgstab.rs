@@ -2,26 +2,18 @@
 
 use super::{Krylov, Stop, product};
 use crate::kernels::{dot, norm};
-use crate::linsolve::{CsrMatrix, PreconditionerSpec};
+use crate::linsolve::CsrMatrix;
 
-/// BiCGStab (van der Vorst), right-preconditioned; the paper's solver.
-#[crate::params]
-#[derive(Debug)]
-pub struct BiCgStab {
-    /// Relative residual tolerance.
-    #[param(default = 1e-6, unit = "-", above = 0.0, below = 1.0)]
-    pub rtol: f64,
-    /// Iteration limit (not converging is an error).
-    #[param(default = 5000, min = 1)]
-    pub max_iterations: usize,
-    /// Preconditioner: by default multigrid in f64 arithmetic, the fastest robust one
-    /// (docs/guide.md "Choosing a linear solver"; the f32 cycle is not exactly linear, which
-    /// BiCGStab's short recurrences need on packed states).
-    #[param(default = Box::new(crate::linsolve::Multigrid {
+krylov_solver! {
+    /// BiCGStab (van der Vorst), right-preconditioned; the paper's solver.
+    pub struct BiCgStab {}
+    preconditioner = Box::new(crate::linsolve::Multigrid {
         precision: crate::linsolve::Precision::F64,
         ..Default::default()
-    }))]
-    pub preconditioner: Box<dyn PreconditionerSpec>,
+    }),
+    "Preconditioner: by default multigrid in f64 arithmetic, the fastest robust one \
+     (docs/guide.md \"Choosing a linear solver\"; the f32 cycle is not exactly linear, which \
+     BiCGStab's short recurrences need on packed states)."
 }
 
 pub(super) fn iterate(

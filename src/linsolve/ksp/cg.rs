@@ -3,23 +3,14 @@
 
 use super::{Krylov, Stop, apply_dot, product};
 use crate::kernels::{cg_update, dot, norm};
-use crate::linsolve::{CsrMatrix, Multigrid, PreconditionerSpec};
+use crate::linsolve::{CsrMatrix, Multigrid};
 
-/// Preconditioned conjugate gradients (SPD matrices, SPD preconditioners): the default solver,
-/// with the multigrid preconditioner.
-#[crate::params]
-#[derive(Debug)]
-pub struct Cg {
-    /// Relative residual tolerance ||b - A x|| / ||b|| (or the round-off floor, whichever is
-    /// larger).
-    #[param(default = 1e-6, unit = "-", above = 0.0, below = 1.0)]
-    pub rtol: f64,
-    /// Iteration limit (not converging is an error).
-    #[param(default = 5000, min = 1)]
-    pub max_iterations: usize,
-    /// Preconditioner (`[linear_solver.preconditioner] type = ...`).
-    #[param(default = Box::new(Multigrid::default()))]
-    pub preconditioner: Box<dyn PreconditionerSpec>,
+krylov_solver! {
+    /// Preconditioned conjugate gradients (SPD matrices, SPD preconditioners): the default solver,
+    /// with the multigrid preconditioner.
+    pub struct Cg {}
+    preconditioner = Box::new(Multigrid::default()),
+    "Preconditioner (`[linear_solver.preconditioner] type = ...`)."
 }
 
 /// The iterations from the given x.

@@ -3,32 +3,25 @@
 
 use super::{Krylov, Stop, product};
 use crate::kernels::{dot, norm};
-use crate::linsolve::{CsrMatrix, PreconditionerSpec};
+use crate::linsolve::CsrMatrix;
 
-/// Restarted GMRES(m), right-preconditioned, modified Gram-Schmidt with Givens rotations, with
-/// each cycle's space augmented by the last `augment` cycles' updates (LGMRES(m, k)).
-#[crate::params]
-#[derive(Debug)]
-pub struct Gmres {
-    /// Relative residual tolerance.
-    #[param(default = 1e-6, unit = "-", above = 0.0, below = 1.0)]
-    pub rtol: f64,
-    /// Iteration limit (total inner iterations; not converging is an error).
-    #[param(default = 5000, min = 1)]
-    pub max_iterations: usize,
-    /// Restart length m: Arnoldi vectors per cycle (doubled after a cycle that reduced the
-    /// residual by less than a factor of 2, up to the larger of m and the cycle whose vectors
-    /// take 128 MB).
-    #[param(default = 30, min = 1, max = 10_000)]
-    pub restart: usize,
-    /// Augmentation vectors k of LGMRES(m, k): the last k cycles' updates join each cycle's
-    /// space (0: plain restarted GMRES(m), which can stagnate on these matrices).
-    #[param(default = 3, max = 1_000)]
-    pub augment: usize,
-    /// Preconditioner: by default multigrid, the fastest robust one (docs/guide.md "Choosing a
-    /// linear solver").
-    #[param(default = Box::new(crate::linsolve::Multigrid::default()))]
-    pub preconditioner: Box<dyn PreconditionerSpec>,
+krylov_solver! {
+    /// Restarted GMRES(m), right-preconditioned, modified Gram-Schmidt with Givens rotations, with
+    /// each cycle's space augmented by the last `augment` cycles' updates (LGMRES(m, k)).
+    pub struct Gmres {
+        /// Restart length m: Arnoldi vectors per cycle (doubled after a cycle that reduced the
+        /// residual by less than a factor of 2, up to the larger of m and the cycle whose vectors
+        /// take 128 MB).
+        #[param(default = 30, min = 1, max = 10_000)]
+        pub restart: usize,
+        /// Augmentation vectors k of LGMRES(m, k): the last k cycles' updates join each cycle's
+        /// space (0: plain restarted GMRES(m), which can stagnate on these matrices).
+        #[param(default = 3, max = 1_000)]
+        pub augment: usize,
+    }
+    preconditioner = Box::new(crate::linsolve::Multigrid::default()),
+    "Preconditioner: by default multigrid, the fastest robust one (docs/guide.md \"Choosing a \
+     linear solver\")."
 }
 
 /// The work vectors GMRES keeps in the Krylov method's shared work: the augmentation vectors, r
