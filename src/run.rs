@@ -104,6 +104,9 @@ struct Recorder<'a> {
     bar: Option<ProgressBar>,
     t_end: f64,
     vtk_every: usize,
+    /// The time-lapse: a map every this long (nondimensional), the next one due.
+    map_every: Option<f64>,
+    next_map: f64,
     dir: Option<&'a mut RunDir>,
     snapshots: Vec<(f64, String)>,
     /// The deposited bed's height profile at six evenly spaced times (time \[s\], heights
@@ -167,6 +170,17 @@ impl Observer for Recorder<'_> {
             let name = format!("fields_{:07}.vti", s.step);
             vtk::write_vti(sim, &dir.work().join(&name))?;
             self.snapshots.push((s.time * sim.scales.time, name));
+        }
+        if let (Some(every), Some(dir)) = (self.map_every, &self.dir)
+            && s.time >= self.next_map * (1.0 - 1e-12)
+        {
+            // Named by the frame's time (k map_every); its title gives the state's own.
+            let t = s.time * sim.scales.time;
+            let name = format!("map_t{:07.0}s.png", self.next_map * sim.scales.time);
+            // The state after the step, whose pressure the next step solves: no Delta p.
+            write_map_titled(sim, "", None, &dir.work().join(&name))?;
+            self.snapshots.push((t, name));
+            self.next_map = ((s.time / every * (1.0 + 1e-12)).floor() + 1.0) * every;
         }
         let due = match self.every {
             Some(Every::Seconds(_)) => s.time >= self.next_checkpoint,
@@ -303,8 +317,14 @@ impl Recorder<'_> {
         };
         if write_fields {
             files.push((vti, staged(vti, &|p| vtk::write_vti(sim, p))?));
-            if !self.snapshots.is_empty() && status == Status::Completed {
-                let mut all = self.snapshots.clone();
+            // The ParaView collection lists the fields, not the time-lapse's maps.
+            let mut all: Vec<(f64, String)> = self
+                .snapshots
+                .iter()
+                .filter(|s| s.1.ends_with(".vti"))
+                .cloned()
+                .collect();
+            if !all.is_empty() && status == Status::Completed {
                 all.push((sim.state.time * sim.scales.time, vti.into()));
                 files.push((
                     "fields.pvd",
@@ -422,17 +442,95 @@ fn write_bank_plot(sim: &Simulation<'_>, csv: &str, path: &Path) -> Result<()> {
     )
 }
 
+/// The marks of the concentration map: the arrested faces that hold particles back, the inlet and outlet segments (the
+/// whole left and right edges without segments) and the packed cells, in metres.
+fn map_marks(sim: &Simulation<'_>, total: &[f64]) -> plot::Marks {
+    use crate::scene::Edge;
+    let g = &sim.grid;
+    let (l, h) = (sim.scales.length, sim.scales.height);
+    let (dx, dy) = (l / g.nx as f64, h / g.ny as f64);
+    let (bx, by) = sim.state.face_b.split_at(g.xfaces());
+    let mut m = plot::Marks::default();
+    // A face counts where it stops particles: arrested, with suspension on one side
+    // (output.suspended_threshold; a region of clear fluid whose faces all fail the criterion,
+    // downstream of the bridge, is not marked face by face).
+    let c_min = sim.scene.output.suspended_threshold;
+    let holds = |i: usize, j: usize| total[j * g.nx + i] >= c_min;
+    for j in 0..g.ny {
+        for i in 0..=g.nx {
+            let near = (i > 0 && holds(i - 1, j)) || (i < g.nx && holds(i, j));
+            if bx[g.xface(i, j)] == 0.0 && near {
+                let x = i as f64 * dx;
+                m.arrested
+                    .push(((x, j as f64 * dy), (x, (j + 1) as f64 * dy)));
+            }
+        }
+    }
+    for j in 0..=g.ny {
+        for i in 0..g.nx {
+            let near = (j > 0 && holds(i, j - 1)) || (j < g.ny && holds(i, j));
+            if by[g.yface(i, j)] == 0.0 && near {
+                let y = j as f64 * dy;
+                m.arrested
+                    .push(((i as f64 * dx, y), ((i + 1) as f64 * dx, y)));
+            }
+        }
+    }
+    let cmax = sim.scene.particles.max_concentration;
+    for (k, &c) in total.iter().enumerate() {
+        if c >= cmax * (1.0 - 1e-9) {
+            let (i, j) = (k % g.nx, k / g.nx);
+            m.packed
+                .push(((i as f64 + 0.5) * dx, (j as f64 + 0.5) * dy));
+        }
+    }
+    let line = |edge: Edge, a: f64, b: f64| match edge {
+        Edge::Left => ((0.0, a), (0.0, b)),
+        Edge::Right => ((l, a), (l, b)),
+        Edge::Bottom => ((a, 0.0), (b, 0.0)),
+        Edge::Top => ((a, h), (b, h)),
+    };
+    let sc = sim.scene;
+    if sc.injection.inlets.is_empty() {
+        m.inlets.push(line(Edge::Left, 0.0, h));
+    }
+    m.inlets.extend(
+        sc.injection
+            .inlets
+            .iter()
+            .map(|s| line(s.edge, s.from, s.to)),
+    );
+    if sc.outlets.is_empty() && sc.injection.inlets.is_empty() {
+        m.outlets.push(line(Edge::Right, 0.0, h));
+    }
+    m.outlets
+        .extend(sc.outlets.iter().map(|s| line(s.edge, s.from, s.to)));
+    m
+}
+
 /// The concentration map with the status and Delta p in the title.
 fn write_map(sim: &Simulation<'_>, summary: &Summary, path: &Path) -> Result<()> {
-    let sc = &sim.scales;
     let status = match summary.status {
         Status::Completed => String::new(),
         s => format!("[{}] ", s.name().to_uppercase()),
     };
+    let dp = &summary.pressure_drop;
+    write_map_titled(sim, &status, Some((dp.dimensionless, dp.pa)), path)
+}
+
+/// The concentration map of the current state, `status` and Delta p (dimensionless, Pa; None
+/// where the state's pressure is not solved yet) in its title.
+fn write_map_titled(
+    sim: &Simulation<'_>,
+    status: &str,
+    dp: Option<(f64, f64)>,
+    path: &Path,
+) -> Result<()> {
+    let sc = &sim.scales;
     let total = sim.total_concentration();
     let map = plot::FieldMap {
         title: format!(
-            "{status}{} ({}): C at t = {};  Δp = {:.2} (dimensionless) = {:.4e} Pa",
+            "{status}{} ({}): C at t = {}{}",
             scene_label(sim),
             // The criterion the run used (the paper's "dynamic" scenes run velocity_window).
             sim.scene.bridging.typetag_name(),
@@ -444,8 +542,8 @@ fn write_map(sim: &Simulation<'_>, summary: &Summary, path: &Path) -> Result<()>
                     format!("{:.1} min", t / 60.0)
                 }
             },
-            summary.pressure_drop.dimensionless,
-            summary.pressure_drop.pa
+            dp.map(|(d, pa)| format!(";  Δp = {d:.2} (dimensionless) = {pa:.4e} Pa"))
+                .unwrap_or_default()
         ),
         values: &total,
         nx: sim.grid.nx,
@@ -454,6 +552,7 @@ fn write_map(sim: &Simulation<'_>, summary: &Summary, path: &Path) -> Result<()>
         ly: sc.height,
         range: (0.0, sim.scene.particles.max_concentration),
         label: "C, particle volume fraction [-]".into(),
+        marks: map_marks(sim, &total),
     };
     plot::write_field_map(&map, path)
 }
@@ -828,12 +927,24 @@ pub fn run_scene_from(scene: &Scene, opts: &RunOptions, resume: Option<Resume>) 
         }
         _ => row_of(&sim, 0.0, 0),
     };
+    // The first multiple of output.map_every after the state's time (a resumed run's maps so
+    // far are among its snapshots).
+    let map_every = scene
+        .output
+        .map_every
+        .filter(|_| scene.output.png)
+        .map(|s| s / sim.scales.time);
+    let next_map = map_every.map_or(f64::INFINITY, |e| {
+        ((sim.state.time / e * (1.0 + 1e-12)).floor() + 1.0) * e
+    });
     let mut rec = Recorder {
         csv,
         pending: Some(pending),
         bar,
         t_end: sim.end_time(),
         vtk_every: scene.output.vtk_every,
+        map_every,
+        next_map,
         dir: dir.as_mut(),
         snapshots,
         bed_profiles,

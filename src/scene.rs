@@ -361,6 +361,11 @@ pub struct OutputSpec {
     /// Write the PNG concentration map (and bank.png, the bank metrics against time).
     #[param(default = true)]
     pub png: bool,
+    /// A time-lapse: the concentration map every this many seconds of simulated time, as
+    /// `map_tNNNNNNNs.png` named by the multiple (drawn at the first step ending at or after
+    /// it, whose time its title gives; with `png`).
+    #[param(unit = "s", above = 0.0)]
+    pub map_every: Option<f64>,
     /// Without a deposited bed (`deposition.type = "none"`, or no settling): a cell belongs to
     /// the settled bank when C >= this times `particles.max_concentration` (to round-off, so
     /// 1.0 counts the packed cells).

@@ -360,3 +360,52 @@ fn resume_is_bit_identical_for_every_solver_and_preconditioner() {
         let _ = std::fs::remove_dir_all(&whole);
     }
 }
+
+/// The time-lapse (`output.map_every`): a map at the first step ending at or after each multiple
+/// of it, named by its time; a run interrupted and resumed holds the same maps as the run done in
+/// one go, and the ParaView collection lists only the fields.
+#[test]
+fn the_time_lapse_survives_a_resume() {
+    let sets: Vec<String> = [
+        "grid.nx=30",
+        "grid.ny=10",
+        "output.map_every=300",
+        "output.vtk_every=500",
+    ]
+    .map(String::from)
+    .to_vec();
+    let sc = common::paper_scene_with("linear-sand-standard", &sets);
+    let maps = |dir: &Path| -> Vec<String> {
+        let mut v: Vec<String> = std::fs::read_dir(dir)
+            .unwrap()
+            .filter_map(|e| e.ok()?.file_name().into_string().ok())
+            .filter(|n| n.starts_with("map_t"))
+            .collect();
+        v.sort();
+        v
+    };
+    let whole = tmp("lapse-whole");
+    run_scene(&sc, &opts(&whole, None)).unwrap();
+    let want: Vec<String> = (1..=6)
+        .map(|k| format!("map_t{:07}s.png", 300 * k))
+        .collect();
+    assert_eq!(maps(&whole), want);
+    let pvd = std::fs::read_to_string(whole.join("fields.pvd")).unwrap();
+    assert!(pvd.contains(".vti") && !pvd.contains(".png"), "{pvd}");
+    let cut = tmp("lapse-cut");
+    let first = run_scene(&sc, &opts(&cut, Some(0.4 * sc.end_time())));
+    assert!(matches!(first, Err(Error::Interrupted(_))));
+    assert_eq!(maps(&cut), want[..2].to_vec());
+    let (scene, resume) = load_resume(&cut).unwrap();
+    run_scene_from(&scene, &opts(&cut, None), Some(resume)).unwrap();
+    assert_eq!(maps(&cut), want);
+    for m in &want {
+        assert_eq!(
+            std::fs::read(cut.join(m)).unwrap(),
+            std::fs::read(whole.join(m)).unwrap(),
+            "{m}"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&whole);
+    let _ = std::fs::remove_dir_all(&cut);
+}

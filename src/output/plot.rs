@@ -71,20 +71,56 @@ pub struct FieldMap<'a> {
     pub range: (f64, f64),
     /// Colour bar label.
     pub label: String,
+    /// What is drawn over the field (nothing for a plain map).
+    pub marks: Marks,
+}
+
+/// Marks over a field map, in metres: what a user looks for on a bridging map.
+#[derive(Debug, Clone, Default)]
+pub struct Marks {
+    /// Arrested faces (B = 0), as line segments.
+    pub arrested: Vec<((f64, f64), (f64, f64))>,
+    /// Inlet segments on the boundary.
+    pub inlets: Vec<((f64, f64), (f64, f64))>,
+    /// Outlet segments on the boundary.
+    pub outlets: Vec<((f64, f64), (f64, f64))>,
+    /// Centres of the packed cells (C = C_max).
+    pub packed: Vec<(f64, f64)>,
+}
+
+impl Marks {
+    fn is_empty(&self) -> bool {
+        self.arrested.is_empty()
+            && self.inlets.is_empty()
+            && self.outlets.is_empty()
+            && self.packed.is_empty()
+    }
+}
+
+/// The pixels of a map's plot area: `width` across unless the domain is taller than that allows,
+/// so that a metre is as long across as up (down to a plot 120 pixels high, below which a long
+/// slot is stretched upward to stay readable).
+fn map_area(lx: f64, ly: f64) -> (u32, u32) {
+    let (mut w, mut h) = (975.0, 975.0 * ly / lx);
+    if h > 700.0 {
+        (w, h) = (700.0 * lx / ly, 700.0);
+    }
+    (w.max(200.0) as u32, h.clamp(120.0, 700.0) as u32)
 }
 
 /// Writes `map` as a PNG (atomically).
 pub fn write_field_map(map: &FieldMap<'_>, path: &Path) -> Result<()> {
     register_font();
     let tmp = temp_path(path);
-    let (w_px, map_h) = (
-        1200u32,
-        (1000.0 * map.ly / map.lx).clamp(150.0, 700.0) as u32,
-    );
-    let h_px = map_h + 140;
+    // The plot area's size, plus the caption (about 35 px), the axis label areas (40 below, 55
+    // left), the margins (10 each side), the legend line of the marks and the colour bar (150).
+    let (area_w, area_h) = map_area(map.lx, map.ly);
+    let legend_h = if map.marks.is_empty() { 0 } else { 30 };
+    let (w_px, h_px) = (area_w + 55 + 20 + 150, area_h + 40 + 20 + 35 + legend_h);
     {
         let root = BitMapBackend::new(&tmp, (w_px, h_px)).into_drawing_area();
         root.fill(&WHITE).map_err(|e| plot_err(path, e))?;
+        let (root, legend) = root.split_vertically(h_px - legend_h);
         let (main, bar) = root.split_horizontally(w_px - 150);
         let mut chart = ChartBuilder::on(&main)
             .caption(&map.title, ("sans-serif", 20))
@@ -119,6 +155,52 @@ pub fn write_field_map(map: &FieldMap<'_>, path: &Path) -> Result<()> {
                 })
             }))
             .map_err(|e| plot_err(path, e))?;
+        let m = &map.marks;
+        let red = RGBColor(220, 20, 60);
+        let (green, orange) = (RGBColor(0, 170, 0), RGBColor(255, 140, 0));
+        chart
+            .draw_series(m.packed.iter().map(|&p| Circle::new(p, 1, WHITE.filled())))
+            .map_err(|e| plot_err(path, e))?;
+        chart
+            .draw_series(
+                m.arrested
+                    .iter()
+                    .map(|&(a, b)| PathElement::new(vec![a, b], red.stroke_width(1))),
+            )
+            .map_err(|e| plot_err(path, e))?;
+        for (segs, colour) in [(&m.inlets, green), (&m.outlets, orange)] {
+            chart
+                .draw_series(
+                    segs.iter()
+                        .map(|&(a, b)| PathElement::new(vec![a, b], colour.stroke_width(6))),
+                )
+                .map_err(|e| plot_err(path, e))?;
+        }
+        if !m.is_empty() {
+            let style = ("sans-serif", 15).into_font();
+            let items = [
+                (green, "inlets"),
+                (orange, "outlets"),
+                (red, "arrested faces (B = 0)"),
+                (WHITE, "packed cells (C = C_max): white dots"),
+            ];
+            let mut x = 70;
+            for (colour, text) in items {
+                legend
+                    .draw(&Rectangle::new([(x, 8), (x + 24, 16)], colour.filled()))
+                    .map_err(|e| plot_err(path, e))?;
+                legend
+                    .draw(&Rectangle::new(
+                        [(x, 8), (x + 24, 16)],
+                        BLACK.stroke_width(1),
+                    ))
+                    .map_err(|e| plot_err(path, e))?;
+                legend
+                    .draw(&Text::new(text, (x + 30, 4), style.clone()))
+                    .map_err(|e| plot_err(path, e))?;
+                x += 40 + 9 * text.len() as i32;
+            }
+        }
         let mut cb = ChartBuilder::on(&bar)
             .margin_top(40)
             .margin_bottom(50)
