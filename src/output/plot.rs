@@ -110,125 +110,149 @@ fn map_area(lx: f64, ly: f64) -> (u32, u32) {
 
 /// Writes `map` as a PNG (atomically).
 pub fn write_field_map(map: &FieldMap<'_>, path: &Path) -> Result<()> {
+    write_field_maps(&[map], path)
+}
+
+/// Writes `maps` one above the other in one PNG (atomically), each with its own title, marks and
+/// colour bar (`proppant compare`).
+pub fn write_field_maps(maps: &[&FieldMap<'_>], path: &Path) -> Result<()> {
     register_font();
     let tmp = temp_path(path);
-    // The plot area's size, plus the caption (about 35 px), the axis label areas (40 below, 55
-    // left), the margins (10 each side), the legend line of the marks and the colour bar (150).
-    let (area_w, area_h) = map_area(map.lx, map.ly);
-    let legend_h = if map.marks.is_empty() { 0 } else { 30 };
-    let (w_px, h_px) = (area_w + 55 + 20 + 150, area_h + 40 + 20 + 35 + legend_h);
+    // Each panel: its plot area, plus the caption (about 35 px), the axis label areas (40 below,
+    // 55 left), the margins (10 each side), the legend line of the marks and the colour bar
+    // (150).
+    let sizes: Vec<(u32, u32, u32)> = maps
+        .iter()
+        .map(|m| {
+            let (area_w, area_h) = map_area(m.lx, m.ly);
+            let legend_h = if m.marks.is_empty() { 0 } else { 30 };
+            (
+                area_w + 55 + 20 + 150,
+                area_h + 40 + 20 + 35 + legend_h,
+                legend_h,
+            )
+        })
+        .collect();
+    let w_px = sizes.iter().map(|s| s.0).max().unwrap_or(400);
+    let h_px = sizes.iter().map(|s| s.1).sum::<u32>().max(1);
     {
         let root = BitMapBackend::new(&tmp, (w_px, h_px)).into_drawing_area();
         root.fill(&WHITE).map_err(|e| plot_err(path, e))?;
-        let (root, legend) = root.split_vertically(h_px - legend_h);
-        let (main, bar) = root.split_horizontally(w_px - 150);
-        let mut chart = ChartBuilder::on(&main)
-            .caption(&map.title, ("sans-serif", 20))
-            .margin(10)
-            .x_label_area_size(40)
-            .y_label_area_size(55)
-            .build_cartesian_2d(0.0..map.lx, 0.0..map.ly)
-            .map_err(|e| plot_err(path, e))?;
-        chart
-            .configure_mesh()
-            .disable_mesh()
-            .x_desc("x [m]")
-            .y_desc("y [m]")
-            .label_style(("sans-serif", 14))
-            .draw()
-            .map_err(|e| plot_err(path, e))?;
-        let (dx, dy) = (map.lx / map.nx as f64, map.ly / map.ny as f64);
-        let (lo, hi) = map.range;
-        let span = if hi > lo { hi - lo } else { 1.0 };
-        chart
-            .draw_series((0..map.ny).flat_map(|j| {
-                (0..map.nx).map(move |i| {
-                    let v = map.values[j * map.nx + i];
-                    let c = viridis((v - lo) / span);
-                    Rectangle::new(
-                        [
-                            (i as f64 * dx, j as f64 * dy),
-                            ((i + 1) as f64 * dx, (j + 1) as f64 * dy),
-                        ],
-                        c.filled(),
-                    )
-                })
-            }))
-            .map_err(|e| plot_err(path, e))?;
-        let m = &map.marks;
-        let red = RGBColor(220, 20, 60);
-        let (green, orange) = (RGBColor(0, 170, 0), RGBColor(255, 140, 0));
-        chart
-            .draw_series(m.packed.iter().map(|&p| Circle::new(p, 1, WHITE.filled())))
-            .map_err(|e| plot_err(path, e))?;
-        chart
-            .draw_series(
-                m.arrested
-                    .iter()
-                    .map(|&(a, b)| PathElement::new(vec![a, b], red.stroke_width(1))),
-            )
-            .map_err(|e| plot_err(path, e))?;
-        for (segs, colour) in [(&m.inlets, green), (&m.outlets, orange)] {
+        let mut rest = root;
+        for (map, &(p_w, p_h, legend_h)) in maps.iter().zip(&sizes) {
+            let (panel, below) = rest.split_vertically(p_h);
+            rest = below;
+            let (panel, _) = panel.split_horizontally(p_w);
+            let (panel, legend) = panel.split_vertically(p_h - legend_h);
+            let (main, bar) = panel.split_horizontally(p_w - 150);
+            let mut chart = ChartBuilder::on(&main)
+                .caption(&map.title, ("sans-serif", 20))
+                .margin(10)
+                .x_label_area_size(40)
+                .y_label_area_size(55)
+                .build_cartesian_2d(0.0..map.lx, 0.0..map.ly)
+                .map_err(|e| plot_err(path, e))?;
+            chart
+                .configure_mesh()
+                .disable_mesh()
+                .x_desc("x [m]")
+                .y_desc("y [m]")
+                .label_style(("sans-serif", 14))
+                .draw()
+                .map_err(|e| plot_err(path, e))?;
+            let (dx, dy) = (map.lx / map.nx as f64, map.ly / map.ny as f64);
+            let (lo, hi) = map.range;
+            let span = if hi > lo { hi - lo } else { 1.0 };
+            chart
+                .draw_series((0..map.ny).flat_map(|j| {
+                    (0..map.nx).map(move |i| {
+                        let v = map.values[j * map.nx + i];
+                        let c = viridis((v - lo) / span);
+                        Rectangle::new(
+                            [
+                                (i as f64 * dx, j as f64 * dy),
+                                ((i + 1) as f64 * dx, (j + 1) as f64 * dy),
+                            ],
+                            c.filled(),
+                        )
+                    })
+                }))
+                .map_err(|e| plot_err(path, e))?;
+            let m = &map.marks;
+            let red = RGBColor(220, 20, 60);
+            let (green, orange) = (RGBColor(0, 170, 0), RGBColor(255, 140, 0));
+            chart
+                .draw_series(m.packed.iter().map(|&p| Circle::new(p, 1, WHITE.filled())))
+                .map_err(|e| plot_err(path, e))?;
             chart
                 .draw_series(
-                    segs.iter()
-                        .map(|&(a, b)| PathElement::new(vec![a, b], colour.stroke_width(6))),
+                    m.arrested
+                        .iter()
+                        .map(|&(a, b)| PathElement::new(vec![a, b], red.stroke_width(1))),
                 )
                 .map_err(|e| plot_err(path, e))?;
-        }
-        if !m.is_empty() {
-            let style = ("sans-serif", 15).into_font();
-            let items = [
-                (green, "inlets"),
-                (orange, "outlets"),
-                (red, "arrested faces (B = 0)"),
-                (WHITE, "packed cells (C = C_max): white dots"),
-            ];
-            let mut x = 70;
-            for (colour, text) in items {
-                legend
-                    .draw(&Rectangle::new([(x, 8), (x + 24, 16)], colour.filled()))
+            for (segs, colour) in [(&m.inlets, green), (&m.outlets, orange)] {
+                chart
+                    .draw_series(
+                        segs.iter()
+                            .map(|&(a, b)| PathElement::new(vec![a, b], colour.stroke_width(6))),
+                    )
                     .map_err(|e| plot_err(path, e))?;
-                legend
-                    .draw(&Rectangle::new(
-                        [(x, 8), (x + 24, 16)],
-                        BLACK.stroke_width(1),
-                    ))
-                    .map_err(|e| plot_err(path, e))?;
-                legend
-                    .draw(&Text::new(text, (x + 30, 4), style.clone()))
-                    .map_err(|e| plot_err(path, e))?;
-                x += 40 + 9 * text.len() as i32;
             }
+            if !m.is_empty() {
+                let style = ("sans-serif", 15).into_font();
+                let items = [
+                    (green, "inlets"),
+                    (orange, "outlets"),
+                    (red, "arrested faces (B = 0)"),
+                    (WHITE, "packed cells (C = C_max): white dots"),
+                ];
+                let mut x = 70;
+                for (colour, text) in items {
+                    legend
+                        .draw(&Rectangle::new([(x, 8), (x + 24, 16)], colour.filled()))
+                        .map_err(|e| plot_err(path, e))?;
+                    legend
+                        .draw(&Rectangle::new(
+                            [(x, 8), (x + 24, 16)],
+                            BLACK.stroke_width(1),
+                        ))
+                        .map_err(|e| plot_err(path, e))?;
+                    legend
+                        .draw(&Text::new(text, (x + 30, 4), style.clone()))
+                        .map_err(|e| plot_err(path, e))?;
+                    x += 40 + 9 * text.len() as i32;
+                }
+            }
+            let mut cb = ChartBuilder::on(&bar)
+                .margin_top(40)
+                .margin_bottom(50)
+                .margin_right(70)
+                .y_label_area_size(0)
+                .right_y_label_area_size(60)
+                .build_cartesian_2d(0.0..1.0, lo..lo + span)
+                .map_err(|e| plot_err(path, e))?;
+            cb.configure_mesh()
+                .disable_mesh()
+                .disable_x_axis()
+                .y_desc(map.label.as_str())
+                .label_style(("sans-serif", 14))
+                .draw()
+                .map_err(|e| plot_err(path, e))?;
+            let nb = 200;
+            cb.draw_series((0..nb).map(|k| {
+                let (a, b) = (
+                    lo + span * k as f64 / nb as f64,
+                    lo + span * (k + 1) as f64 / nb as f64,
+                );
+                Rectangle::new(
+                    [(0.0, a), (1.0, b)],
+                    viridis((k as f64 + 0.5) / nb as f64).filled(),
+                )
+            }))
+            .map_err(|e| plot_err(path, e))?;
         }
-        let mut cb = ChartBuilder::on(&bar)
-            .margin_top(40)
-            .margin_bottom(50)
-            .margin_right(70)
-            .y_label_area_size(0)
-            .right_y_label_area_size(60)
-            .build_cartesian_2d(0.0..1.0, lo..lo + span)
-            .map_err(|e| plot_err(path, e))?;
-        cb.configure_mesh()
-            .disable_mesh()
-            .disable_x_axis()
-            .y_desc(map.label.as_str())
-            .label_style(("sans-serif", 14))
-            .draw()
-            .map_err(|e| plot_err(path, e))?;
-        let nb = 200;
-        cb.draw_series((0..nb).map(|k| {
-            let (a, b) = (
-                lo + span * k as f64 / nb as f64,
-                lo + span * (k + 1) as f64 / nb as f64,
-            );
-            Rectangle::new(
-                [(0.0, a), (1.0, b)],
-                viridis((k as f64 + 0.5) / nb as f64).filled(),
-            )
-        }))
-        .map_err(|e| plot_err(path, e))?;
-        root.present().map_err(|e| plot_err(path, e))?;
+        rest.present().map_err(|e| plot_err(path, e))?;
     }
     std::fs::rename(&tmp, path).map_err(|e| Error::io(path, e))
 }
@@ -354,8 +378,11 @@ pub fn write_line_plot(
                         .legend(move |(x, y)| {
                             PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
                         });
+                    // Markers where the points are few enough to tell apart (a time series
+                    // of thousands of rows is a line).
+                    let markers = if pts.len() <= 60 { &pts[..] } else { &[][..] };
                     chart
-                        .draw_series(pts.iter().map(|&p| Circle::new(p, 4, color.filled())))
+                        .draw_series(markers.iter().map(|&p| Circle::new(p, 4, color.filled())))
                         .map_err(|e| plot_err(path, e))?;
                     chart
                         .draw_series(

@@ -98,6 +98,16 @@ enum Command {
         #[command(flatten)]
         stops: Stops,
     },
+    /// Compare finished (or stopped) run folders: Delta p over time overlaid, the final maps
+    /// one above the other, and a table of their summaries.
+    Compare {
+        /// Run folders (each written by `proppant run`).
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
+        /// Folder for delta_p.png and maps.png.
+        #[arg(long, default_value = "out/compare")]
+        out: PathBuf,
+    },
     /// Run a scene at a sequence of settings and report speed against error.
     Study {
         /// Scene file.
@@ -615,6 +625,7 @@ fn dispatch(cli: Cli) -> anyhow::Result<String> {
             )?;
             Ok(run_report(&sc.name, &s, &dir) + &chatter_note(&s))
         }
+        Some(Command::Compare { dirs, out }) => crate::compare::run(&dirs, &out),
         Some(Command::Study {
             scene,
             levels,

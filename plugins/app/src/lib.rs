@@ -7,6 +7,7 @@
 pub mod bench;
 pub mod bridging_map;
 pub mod cli;
+pub mod compare;
 pub mod docs;
 pub mod paper;
 pub mod solvers;

@@ -879,3 +879,63 @@ fn an_unknown_closure_says_how_plugins_are_linked() {
         "{err}"
     );
 }
+
+/// `proppant compare`: the pictures of two runs and a table whose Delta p are the summaries'; a
+/// folder that holds no run is named in the error.
+#[test]
+fn compare_draws_and_tabulates_runs() {
+    let scene = common::root().join("examples/scenes/linear-sand-standard.toml");
+    let base = std::env::temp_dir().join(format!("proppant-compare-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&base);
+    let mut dps = Vec::new();
+    for c in ["kinematic", "velocity_window"] {
+        let dir = base.join(c);
+        cli(&[
+            "run",
+            scene.to_str().unwrap(),
+            "--quiet",
+            "--set",
+            "grid.nx=30",
+            "--set",
+            "grid.ny=10",
+            "--set",
+            &format!("bridging.type=\"{c}\""),
+            "--out",
+            dir.to_str().unwrap(),
+        ])
+        .unwrap();
+        let s: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap())
+                .unwrap();
+        dps.push(s["pressure_drop"]["dimensionless"].as_f64().unwrap());
+    }
+    let out = base.join("cmp");
+    let k = base.join("kinematic");
+    let v = base.join("velocity_window");
+    let table = cli(&[
+        "compare",
+        k.to_str().unwrap(),
+        v.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ])
+    .unwrap();
+    for (c, dp) in ["kinematic", "velocity_window"].iter().zip(&dps) {
+        assert!(
+            table.contains(&format!("| {c} ({c}) | {c} | completed | {dp:.4} |")),
+            "{table}"
+        );
+    }
+    for f in ["delta_p.png", "maps.png"] {
+        let bytes = std::fs::read(out.join(f)).unwrap();
+        assert!(bytes.starts_with(b"\x89PNG"), "{f}");
+    }
+    let err = cli(&["compare", base.to_str().unwrap()])
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("not a run folder") && err.contains(base.to_str().unwrap()),
+        "{err}"
+    );
+    let _ = std::fs::remove_dir_all(&base);
+}
