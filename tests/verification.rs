@@ -267,6 +267,10 @@ fn ssprk_stages_are_second_order_in_time() {
                 "numerics.end_time=1200.0",
                 &format!("numerics.cfl={cfl}"),
                 &format!("numerics.stages={stages}"),
+                // No cap on the step from the time series' row spacing (a twentieth of the
+                // run by default), which six stages at Courant number 0.8 would reach: the
+                // test measures the step's own order.
+                "output.timeseries_every=1e9",
             ],
         );
         let mut sim = Simulation::new(&s).unwrap();
