@@ -361,6 +361,13 @@ impl<'s> Simulation<'s> {
     /// for a step of `numerics.stages` stages that injects `c_in` (the bound is needed only
     /// where a stage can find particles).
     pub fn stable_dt(&mut self, c_in: f64) -> f64 {
+        self.fill_reach(c_in);
+        self.bound_of(&self.state.qx, &self.state.qy, self.settle_coef())
+    }
+
+    /// The rows' ranges of cells that a step injecting `c_in` can find particles in
+    /// (`work.reach`, what the step bound is taken over).
+    fn fill_reach(&mut self, c_in: f64) {
         let g = &self.grid;
         transport::bound_reach(
             &self.state.c,
@@ -410,13 +417,22 @@ impl<'s> Simulation<'s> {
                 }
             }
         }
-        let settle =
-            (!self.channel.settle_coef.is_empty()).then_some(&self.channel.settle_coef[..]);
+    }
+
+    /// The settling flux coefficient per y-face, if the particles settle.
+    fn settle_coef(&self) -> Option<&[f64]> {
+        (!self.channel.settle_coef.is_empty()).then_some(&self.channel.settle_coef[..])
+    }
+
+    /// The step bound over `work.reach` with the face fluxes `qx`, `qy` and the settling
+    /// coefficients `settle`, times the Courant number.
+    fn bound_of(&self, qx: &[f64], qy: &[f64], settle: Option<&[f64]>) -> f64 {
+        let g = &self.grid;
         let (bx, by) = self.state.face_b.split_at(g.xfaces());
         let bound = transport::step_bound(
             g,
-            &self.state.qx,
-            &self.state.qy,
+            qx,
+            qy,
             bx,
             by,
             settle,
@@ -433,23 +449,15 @@ impl<'s> Simulation<'s> {
     /// 1 / max(fx / dt_x, fy / dt_y) (its rates scale with the refinement in each direction),
     /// which is how the work estimate bounds a fine grid from a coarse probe.
     pub(crate) fn directional_dt(&mut self, c_in: f64) -> (f64, f64) {
-        self.stable_dt(c_in);
-        let g = &self.grid;
-        let (bx, by) = self.state.face_b.split_at(g.xfaces());
-        let settle =
-            (!self.channel.settle_coef.is_empty()).then_some(&self.channel.settle_coef[..]);
+        self.fill_reach(c_in);
         let (zx, zy) = (
             vec![0.0; self.state.qx.len()],
             vec![0.0; self.state.qy.len()],
         );
-        let lim = self.scene.numerics.limiter;
-        let sources = !self.work.source.is_empty();
-        let reach = &self.work.reach;
-        let cfl = self.scene.numerics.cfl;
-        let (w, qx, qy) = (&self.channel.w, &self.state.qx, &self.state.qy);
-        let x = transport::step_bound(g, qx, &zy, bx, by, None, w, reach, lim, sources);
-        let y = transport::step_bound(g, &zx, qy, bx, by, settle, w, reach, lim, sources);
-        (x * cfl, y * cfl)
+        (
+            self.bound_of(&self.state.qx, &zy, None),
+            self.bound_of(&zx, &self.state.qy, self.settle_coef()),
+        )
     }
 
     /// One IMPES step, at most `dt_max` long (docs/model.md "Time stepping"): move the aperture

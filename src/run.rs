@@ -180,7 +180,7 @@ impl Observer for Recorder<'_> {
             // The state after the step, whose pressure the next step solves: no Delta p.
             write_map_titled(sim, "", None, &dir.work().join(&name))?;
             self.snapshots.push((t, name));
-            self.next_map = ((s.time / every * (1.0 + 1e-12)).floor() + 1.0) * every;
+            self.next_map = next_multiple(s.time, every);
         }
         let due = match self.every {
             Some(Every::Seconds(_)) => s.time >= self.next_checkpoint,
@@ -442,10 +442,14 @@ fn write_bank_plot(sim: &Simulation<'_>, csv: &str, path: &Path) -> Result<()> {
     )
 }
 
-/// The marks of the concentration map: the arrested faces that hold particles back, the inlet and outlet segments (the
-/// whole left and right edges without segments) and the packed cells, in metres.
+/// The first multiple of `every` after `t` (a `t` within round-off of a multiple counts as past it).
+fn next_multiple(t: f64, every: f64) -> f64 {
+    ((t / every * (1.0 + 1e-12)).floor() + 1.0) * every
+}
+
+/// The marks of the concentration map: the arrested faces that hold particles back, the inlet
+/// and outlet faces, and the packed cells, in metres.
 fn map_marks(sim: &Simulation<'_>, total: &[f64]) -> plot::Marks {
-    use crate::scene::Edge;
     let g = &sim.grid;
     let (l, h) = (sim.scales.length, sim.scales.height);
     let (dx, dy) = (l / g.nx as f64, h / g.ny as f64);
@@ -484,27 +488,32 @@ fn map_marks(sim: &Simulation<'_>, total: &[f64]) -> plot::Marks {
                 .push(((i as f64 + 0.5) * dx, (j as f64 + 0.5) * dy));
         }
     }
-    let line = |edge: Edge, a: f64, b: f64| match edge {
-        Edge::Left => ((0.0, a), (0.0, b)),
-        Edge::Right => ((l, a), (l, b)),
-        Edge::Bottom => ((a, 0.0), (b, 0.0)),
-        Edge::Top => ((a, h), (b, h)),
-    };
-    let sc = sim.scene;
-    if sc.injection.inlets.is_empty() {
-        m.inlets.push(line(Edge::Left, 0.0, h));
+    // The boundary faces the run uses (segments snapped to faces, the whole left edge where
+    // there are outlet segments only); without segments the paper's left inlet and right outlet.
+    match &sim.boundary {
+        Some(b) => {
+            for f in &b.faces {
+                let (i, j) = (f.cell % g.nx, f.cell / g.nx);
+                let seg = if f.y_face {
+                    let y = if f.sign > 0.0 { 0.0 } else { h };
+                    ((i as f64 * dx, y), ((i + 1) as f64 * dx, y))
+                } else {
+                    let x = if f.sign > 0.0 { 0.0 } else { l };
+                    ((x, j as f64 * dy), (x, (j + 1) as f64 * dy))
+                };
+                if f.inlet {
+                    &mut m.inlets
+                } else {
+                    &mut m.outlets
+                }
+                .push(seg);
+            }
+        }
+        None => {
+            m.inlets.push(((0.0, 0.0), (0.0, h)));
+            m.outlets.push(((l, 0.0), (l, h)));
+        }
     }
-    m.inlets.extend(
-        sc.injection
-            .inlets
-            .iter()
-            .map(|s| line(s.edge, s.from, s.to)),
-    );
-    if sc.outlets.is_empty() && sc.injection.inlets.is_empty() {
-        m.outlets.push(line(Edge::Right, 0.0, h));
-    }
-    m.outlets
-        .extend(sc.outlets.iter().map(|s| line(s.edge, s.from, s.to)));
     m
 }
 
@@ -628,14 +637,12 @@ fn refuse_endless(scene: &Scene) -> Result<()> {
     } else {
         scene
     };
-    let Ok(mut probe) = Simulation::new(probe_scene) else {
-        // On the scene itself the run's own set-up reports the error; a coarse copy that does
-        // not set up (a segment narrower than its cells) gives no estimate.
-        return if fx * fy > 1 {
-            Ok(())
-        } else {
-            Simulation::new(scene).map(|_| ())
-        };
+    let mut probe = match Simulation::new(probe_scene) {
+        Ok(p) => p,
+        // A coarse copy that does not set up (a segment narrower than its cells) gives no
+        // estimate; the scene's own set-up error is the run's.
+        Err(_) if fx * fy > 1 => return Ok(()),
+        Err(e) => return Err(e),
     };
     if probe.solve_pressure().is_err() {
         // The run's own first solve fails the same way, and reports it with its outputs.
@@ -934,9 +941,7 @@ pub fn run_scene_from(scene: &Scene, opts: &RunOptions, resume: Option<Resume>) 
         .map_every
         .filter(|_| scene.output.png)
         .map(|s| s / sim.scales.time);
-    let next_map = map_every.map_or(f64::INFINITY, |e| {
-        ((sim.state.time / e * (1.0 + 1e-12)).floor() + 1.0) * e
-    });
+    let next_map = map_every.map_or(f64::INFINITY, |e| next_multiple(sim.state.time, e));
     let mut rec = Recorder {
         csv,
         pending: Some(pending),

@@ -85,6 +85,15 @@ impl Edge {
             Edge::Bottom | Edge::Top => l,
         }
     }
+
+    /// The keys of the edge's length and of its cells' count, for messages:
+    /// (`channel.height`, `grid.ny`) for the left and right edges.
+    pub fn keys(self) -> (&'static str, &'static str) {
+        match self {
+            Edge::Left | Edge::Right => ("channel.height", "grid.ny"),
+            Edge::Bottom | Edge::Top => ("channel.length", "grid.nx"),
+        }
+    }
 }
 
 /// An inlet segment (a perforation, a cluster): a range of one edge through which a given
@@ -681,13 +690,10 @@ impl Scene {
                 return Err(err(
                     format!("{key}.to"),
                     format!(
-                        "expected at most the {} edge's length {} m (channel.{}), got {}",
+                        "expected at most the {} edge's length {} m ({}), got {}",
                         edge.name(),
                         crate::params::number(len),
-                        match edge {
-                            Edge::Left | Edge::Right => "height",
-                            Edge::Bottom | Edge::Top => "length",
-                        },
+                        edge.keys().0,
                         crate::params::number(to)
                     ),
                 ));
@@ -711,15 +717,13 @@ impl Scene {
                 return Err(err(
                     key.clone(),
                     format!(
-                        "[{}, {}] m covers no face centre of the {} edge at this mesh (faces {} m apart: {}); widen it or refine the grid",
+                        "[{}, {}] m covers no face centre of the {} edge at this mesh (faces {} m apart: {} / {}); widen it or refine the grid",
                         crate::params::number(from),
                         crate::params::number(to),
                         edge.name(),
                         crate::params::short(len / n as f64),
-                        match edge {
-                            Edge::Left | Edge::Right => "channel.height / grid.ny",
-                            Edge::Bottom | Edge::Top => "channel.length / grid.nx",
-                        }
+                        edge.keys().0,
+                        edge.keys().1
                     ),
                 ));
             }

@@ -63,54 +63,69 @@ fn resume_is_bit_identical() {
         let mut sets = vec!["grid.nx=40".to_string(), "grid.ny=14".to_string()];
         sets.extend(extra.iter().map(|s| s.to_string()));
         let sc = common::paper_scene_with(name, &sets);
-        let whole = tmp(&format!("{name}-whole"));
-        let one = run_scene(&sc, &opts(&whole, None)).unwrap();
-        let end = sc.end_time();
-        for fractions in [&[0.1][..], &[0.45, 0.8][..]] {
-            let dir = tmp(&format!("{name}-{}", fractions.len()));
-            let first = run_scene(&sc, &opts(&dir, Some(fractions[0] * end)));
-            assert!(
-                matches!(first, Err(Error::Interrupted(_))),
-                "{name}: {first:?}"
-            );
-            for f in fractions[1..].iter().map(|f| Some(f * end)).chain([None]) {
-                let (scene, resume) = load_resume(&dir).unwrap();
-                let r = run_scene_from(&scene, &opts(&dir, f), Some(resume));
-                match f {
-                    Some(_) => assert!(matches!(r, Err(Error::Interrupted(_))), "{name}"),
-                    None => {
-                        let s = r.unwrap();
-                        assert_eq!(
-                            s.pressure_drop.dimensionless.to_bits(),
-                            one.pressure_drop.dimensionless.to_bits(),
-                            "{name} {fractions:?}"
-                        );
-                        assert_eq!(s.steps, one.steps, "{name}");
-                        assert_eq!(s.bridging_changes, one.bridging_changes, "{name}");
-                        assert_eq!(
-                            s.linear_solver.total_iterations, one.linear_solver.total_iterations,
-                            "{name}"
-                        );
-                    }
-                }
-            }
-            assert_eq!(series(&dir), series(&whole), "{name} {fractions:?}: series");
-            assert_eq!(
-                std::fs::read(dir.join("fields.vti")).unwrap(),
-                std::fs::read(whole.join("fields.vti")).unwrap(),
-                "{name} {fractions:?}: fields"
-            );
-            assert!(
-                !dir.join("checkpoint.cbor").exists(),
-                "a completed run keeps no checkpoint"
-            );
-            let _ = std::fs::remove_dir_all(&dir);
-        }
-        let _ = std::fs::remove_dir_all(&whole);
+        assert_resumes_bit_identical(&sc, name, &[&[0.1], &[0.45, 0.8]]);
     }
 }
 
-/// A checkpoint is refused when its scene was changed, and when it is not a checkpoint.
+/// Runs `sc` in one go and, for each list of fractions of its end time, stopped at each of them
+/// and resumed to the end: Delta p, steps, bridging changes, iterations, the time series and
+/// the fields must equal the run in one go's, bit for bit, and the completed folder keeps no
+/// checkpoint.
+fn assert_resumes_bit_identical(sc: &proppant::scene::Scene, label: &str, splits: &[&[f64]]) {
+    let tag: String = label
+        .chars()
+        .map(|c| if c.is_ascii_alphanumeric() { c } else { '-' })
+        .collect();
+    let whole = tmp(&format!("{tag}-whole"));
+    let one = run_scene(sc, &opts(&whole, None)).unwrap();
+    let end = sc.end_time();
+    for fractions in splits {
+        let dir = tmp(&format!("{tag}-{}", fractions.len()));
+        let first = run_scene(sc, &opts(&dir, Some(fractions[0] * end)));
+        assert!(
+            matches!(first, Err(Error::Interrupted(_))),
+            "{label}: {first:?}"
+        );
+        for f in fractions[1..].iter().map(|f| Some(f * end)).chain([None]) {
+            let (scene, resume) = load_resume(&dir).unwrap();
+            let r = run_scene_from(&scene, &opts(&dir, f), Some(resume));
+            match f {
+                Some(_) => assert!(matches!(r, Err(Error::Interrupted(_))), "{label}"),
+                None => {
+                    let s = r.unwrap();
+                    assert_eq!(
+                        s.pressure_drop.dimensionless.to_bits(),
+                        one.pressure_drop.dimensionless.to_bits(),
+                        "{label} {fractions:?}"
+                    );
+                    assert_eq!(s.steps, one.steps, "{label}");
+                    assert_eq!(s.bridging_changes, one.bridging_changes, "{label}");
+                    assert_eq!(
+                        s.linear_solver.total_iterations, one.linear_solver.total_iterations,
+                        "{label}"
+                    );
+                }
+            }
+        }
+        assert_eq!(
+            series(&dir),
+            series(&whole),
+            "{label} {fractions:?}: series"
+        );
+        assert_eq!(
+            std::fs::read(dir.join("fields.vti")).unwrap(),
+            std::fs::read(whole.join("fields.vti")).unwrap(),
+            "{label} {fractions:?}: fields"
+        );
+        assert!(
+            !dir.join("checkpoint.cbor").exists(),
+            "a completed run keeps no checkpoint"
+        );
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+    let _ = std::fs::remove_dir_all(&whole);
+}
+
 #[test]
 fn a_changed_or_foreign_checkpoint_is_refused() {
     let sc = common::paper_scene_with(
@@ -326,38 +341,7 @@ fn resume_is_bit_identical_for_every_solver_and_preconditioner() {
         let mut sets = vec!["grid.nx=30".to_string(), "grid.ny=10".to_string()];
         sets.extend(extra.iter().cloned());
         let sc = common::paper_scene_with("linear-sand-dynamic", &sets);
-        let label = extra.join(" ");
-        let whole = tmp("combo-whole");
-        let one = run_scene(&sc, &opts(&whole, None)).unwrap();
-        let dir = tmp("combo-cut");
-        let first = run_scene(&sc, &opts(&dir, Some(0.4 * sc.end_time())));
-        assert!(
-            matches!(first, Err(Error::Interrupted(_))),
-            "{label}: {first:?}"
-        );
-        let (scene, resume) = load_resume(&dir).unwrap();
-        let s = run_scene_from(&scene, &opts(&dir, None), Some(resume)).unwrap();
-        assert_eq!(
-            (
-                s.pressure_drop.dimensionless.to_bits(),
-                s.steps,
-                s.linear_solver.total_iterations
-            ),
-            (
-                one.pressure_drop.dimensionless.to_bits(),
-                one.steps,
-                one.linear_solver.total_iterations
-            ),
-            "{label}"
-        );
-        assert_eq!(series(&dir), series(&whole), "{label}: series");
-        assert_eq!(
-            std::fs::read(dir.join("fields.vti")).unwrap(),
-            std::fs::read(whole.join("fields.vti")).unwrap(),
-            "{label}: fields"
-        );
-        let _ = std::fs::remove_dir_all(&dir);
-        let _ = std::fs::remove_dir_all(&whole);
+        assert_resumes_bit_identical(&sc, &extra.join(" "), &[&[0.4]]);
     }
 }
 
